@@ -1,4 +1,5 @@
-"""Unit quaternions for attitude: Hamilton convention, scalar first (MATH.md §1).
+"""
+Unit quaternions for attitude: Hamilton convention, scalar first (MATH.md §1).
 
 A quaternion ``q = (w, x, y, z)`` maps body (FRD) vectors to the world (NED) frame,
 ``v_n = q ⊗ v_b ⊗ q*``. The canonical sign is ``w >= 0``.
@@ -71,7 +72,8 @@ def rotate(q: Sequence[float], v: Sequence[float]) -> Tuple[float, float, float]
 
 
 def half_angle(c: float, s: float) -> Tuple[float, float]:
-    """Return ``(cos(a/2), sin(a/2))`` from ``(cos a, sin a)``, ``a`` in (-pi, pi].
+    """
+    Return ``(cos(a/2), sin(a/2))`` from ``(cos a, sin a)``, ``a`` in (-pi, pi].
 
     MATH.md §5.3: the branch is chosen so that the divisor is never smaller than
     sqrt(1/2), which keeps the result accurate near a = 0 and a = pi alike.
@@ -87,7 +89,8 @@ def half_angle(c: float, s: float) -> Tuple[float, float]:
 
 def from_cos_sin(c_psi: float, s_psi: float,
                  c_theta: float, s_theta: float) -> Quaternion:
-    """Zero-roll attitude ``q_z(psi) ⊗ q_y(theta)`` from full-angle cosines and sines.
+    """
+    Zero-roll attitude ``q_z(psi) ⊗ q_y(theta)`` from full-angle cosines and sines.
 
     Trig-free (MATH.md §5.3–5.4): half angles by :func:`half_angle`, then
     ``[cψ cθ, -sψ sθ, cψ sθ, sψ cθ]``, normalised once and made ``w >= 0``.
@@ -106,7 +109,8 @@ def from_cos_sin(c_psi: float, s_psi: float,
 
 
 def from_yaw_pitch(psi: float, theta: float) -> Quaternion:
-    """Zero-roll attitude from yaw ``psi`` and pitch ``theta`` (rad), ``w >= 0``.
+    """
+    Zero-roll attitude from yaw ``psi`` and pitch ``theta`` (rad), ``w >= 0``.
 
     Uses trig: this is the Euler-to-quaternion conversion of the reference law.
     """
@@ -139,7 +143,8 @@ def to_yaw_pitch(q: Sequence[float]) -> Tuple[float, float]:
 
 
 def pitch_cos_sin(q: Sequence[float]) -> Tuple[float, float]:
-    """Return ``(cos theta, sin theta)`` of a zero-roll ``q`` without trig (MATH.md §4).
+    """
+    Return ``(cos theta, sin theta)`` of a zero-roll ``q`` without trig (MATH.md §4).
 
     ``sin theta = 2 (w y - x z)`` and ``cos theta = sqrt(1 - sin² theta) >= 0``.
     """

@@ -1,4 +1,5 @@
-"""Test-wide set-up: DDS on loopback, the ament index, a private ROS domain.
+"""
+Test-wide set-up: DDS on loopback, the ament index, a private ROS domain.
 
 This runs before any test module imports rclpy, so every node the tests create in
 process, and every process they spawn (they inherit os.environ), stays on 127.0.0.1.
