@@ -31,6 +31,7 @@ setup(
         'record': ['mcap>=1.1', 'mcap-ros2-support>=0.5'],
         'test': [
             'pytest>=7',
+            'pytest-timeout>=2',
             'hypothesis>=6.80',
             'scipy>=1.10',
             'psutil>=5.9',
@@ -52,7 +53,6 @@ setup(
     description='Quaternion LOS guidance for AUVs (Lekkas & Fossen 2013) '
                 'with a 5-DOF REMUS 100 simulator, for ROS 2 Jazzy.',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={
         'console_scripts': [
             'guidance_node = quatlos_ros.guidance_node:main',

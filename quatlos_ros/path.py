@@ -1,0 +1,488 @@
+"""
+Waypoint path management: validation, segment switching, progress (MATH.md §6).
+
+A path is a list of waypoints ``p_0 … p_N`` (NED, metres) followed segment by segment.
+:func:`validate_waypoints` checks a candidate path and merges consecutive duplicates;
+:class:`PathManager` holds the active segment ``k`` (``p_k -> p_{k+1}``) and advances it
+when the vehicle
+
+- enters the sphere of acceptance, ``|p_{k+1} - p| <= R``, or
+- passes the segment end along the track, ``x_e >= l_k - R``, where ``x_e`` is the
+  projection of ``p - p_k`` on the segment's unit direction (so a vehicle that misses the
+  sphere still switches).
+
+In ``planar`` mode both rules use only the horizontal coordinates (x, y): this is for the
+horizontal guidance mode, where the vehicle's depth need not match the waypoints' depth.
+
+:meth:`PathManager.update` costs O(1) amortised whatever the path length: the segment
+index only moves forward, and every per-segment quantity (unit direction, length,
+remaining length after the segment) is precomputed once per path.
+"""
+
+from dataclasses import dataclass
+import enum
+import math
+from typing import List, Optional, Sequence, Tuple
+
+import numpy as np
+
+Point = Tuple[float, float, float]
+
+END_BEHAVIORS = ('stop', 'extrapolate')
+
+# At most this many merge warnings are listed one by one; the rest are summarised.
+_MAX_MERGE_WARNINGS = 10
+
+
+class PathRejected(ValueError):
+    """
+    A candidate path that cannot be followed; the previous path stays active.
+
+    ``reason`` is a stable code: ``'bad_shape'``, ``'non_finite'``,
+    ``'too_few_waypoints'`` or ``'acceptance_radius_too_large'``; ``str(error)`` is the
+    human-readable explanation.
+    """
+
+    def __init__(self, reason: str, message: str) -> None:
+        """Create the error with its reason code and message."""
+        super().__init__(message)
+        self.reason = reason
+
+
+class PathState(str, enum.Enum):
+    """State of the path manager."""
+
+    IDLE = 'idle'
+    FOLLOWING = 'following'
+    COMPLETE = 'complete'
+
+
+@dataclass(frozen=True, slots=True)
+class PathProgress:
+    """
+    Result of one :meth:`PathManager.update`.
+
+    ``segment`` is the active segment index ``k`` (``wp_from = p_k``, ``wp_to = p_{k+1}``,
+    NED m); after completion it stays on the last segment. ``switched`` is true when this
+    update advanced the segment or completed the path. ``distance_to_go`` (m) is the
+    remaining along-path length, ``max(l_k - x_e, 0)`` plus the later segments' lengths
+    (horizontal lengths in planar mode), and 0 once complete.
+    """
+
+    state: PathState
+    segment: int
+    num_segments: int
+    wp_from: Point
+    wp_to: Point
+    switched: bool
+    distance_to_go: float
+
+
+def _check_radius(acceptance_radius: float) -> float:
+    """Return the radius as a float; raise ``ValueError`` unless finite and > 0."""
+    try:
+        radius = float(acceptance_radius)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f'acceptance radius must be a number of metres, got {acceptance_radius!r}'
+        ) from None
+    if not (math.isfinite(radius) and radius > 0.0):
+        raise ValueError(f'acceptance radius must be finite and > 0 m, got {radius!r}')
+    return radius
+
+
+def _label(index: int, prepended: bool) -> str:
+    """Name input point ``index`` in messages (point 0 may be the vehicle position)."""
+    if not prepended:
+        return f'waypoint {index}'
+    if index == 0:
+        return 'the current position'
+    return f'waypoint {index - 1}'
+
+
+def _validate(waypoints, acceptance_radius: float, merge_tolerance: float,
+              prepended: bool) -> Tuple[np.ndarray, List[str]]:
+    """Validate ``waypoints``; ``prepended`` means row 0 is the vehicle position."""
+    radius = _check_radius(acceptance_radius)
+    tolerance = float(merge_tolerance)
+    if not (math.isfinite(tolerance) and tolerance >= 0.0):
+        raise ValueError(f'merge tolerance must be finite and >= 0 m, got {tolerance!r}')
+    try:
+        points = np.array(waypoints, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise PathRejected(
+            'bad_shape', f'waypoints must be an N x 3 array of numbers (NED m): {error}'
+        ) from None
+    if points.size == 0:
+        raise PathRejected('too_few_waypoints',
+                           'the path is empty: at least 2 waypoints (one segment) needed')
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise PathRejected(
+            'bad_shape',
+            f'waypoints must be an N x 3 array (x, y, z NED m), got shape {points.shape}')
+
+    finite = np.isfinite(points)
+    if not finite.all():
+        row, col = np.argwhere(~finite)[0]
+        raise PathRejected(
+            'non_finite',
+            f'{_label(int(row), prepended)} has a non-finite coordinate '
+            f'{"xyz"[col]} = {float(points[row, col])!r}: {points[row].tolist()}')
+
+    warnings: List[str] = []
+    if len(points) > 1:
+        step = np.sqrt(np.sum(np.diff(points, axis=0) ** 2, axis=1))
+        keep = np.concatenate(([True], step > tolerance))
+        if not keep.all():
+            # Runs of dropped points, each merged into the kept point just before it.
+            dropped = np.flatnonzero(~keep)
+            breaks = np.flatnonzero(np.diff(dropped) > 1)
+            starts = dropped[np.concatenate(([0], breaks + 1))]
+            ends = dropped[np.concatenate((breaks, [len(dropped) - 1]))]
+            for first, last in zip(starts[:_MAX_MERGE_WARNINGS], ends[:_MAX_MERGE_WARNINGS]):
+                into = _label(int(first) - 1, prepended)
+                if first == last:
+                    what = f'{_label(int(first), prepended)} coincides'
+                else:
+                    what = (f'{_label(int(first), prepended)} to '
+                            f'{_label(int(last), prepended)} coincide')
+                warnings.append(f'{what} with {into} (within {tolerance:g} m): '
+                                f'merged into {into}')
+            if len(starts) > _MAX_MERGE_WARNINGS:
+                rest = len(starts) - _MAX_MERGE_WARNINGS
+                warnings.append(f'{rest} more group(s) of consecutive duplicate waypoints '
+                                f'merged ({len(dropped)} waypoints dropped in all)')
+            points = points[keep]
+
+    if len(points) < 2:
+        if warnings:
+            message = ('all waypoints coincide (within '
+                       f'{tolerance:g} m): at least 2 distinct waypoints needed')
+        else:
+            message = 'only 1 waypoint: at least 2 waypoints (one segment) needed'
+        raise PathRejected('too_few_waypoints', message)
+
+    lengths = np.sqrt(np.sum(np.diff(points, axis=0) ** 2, axis=1))
+    shortest = int(np.argmin(lengths))
+    if radius >= lengths[shortest]:
+        raise PathRejected(
+            'acceptance_radius_too_large',
+            f'acceptance radius {radius:g} m must be smaller than every segment; '
+            f'segment {shortest} ({points[shortest].tolist()} -> '
+            f'{points[shortest + 1].tolist()}) is {lengths[shortest]:.6g} m long')
+    return points, warnings
+
+
+def validate_waypoints(waypoints, acceptance_radius: float,
+                       merge_tolerance: float = 1e-6) -> Tuple[np.ndarray, List[str]]:
+    """
+    Check a candidate path (MATH.md §6) and return ``(points, warnings)``.
+
+    ``waypoints`` is anything array-like of shape (N, 3), NED metres. Consecutive
+    waypoints closer than ``merge_tolerance`` (m) are merged into the first of them, with
+    a warning naming the indices. Raises :class:`PathRejected` with reason
+    ``'bad_shape'`` (not N x 3 numbers), ``'non_finite'`` (names the waypoint),
+    ``'too_few_waypoints'`` (fewer than 2 after merging) or
+    ``'acceptance_radius_too_large'`` (``R >=`` the shortest segment; names it and its
+    length). Raises ``ValueError`` unless ``acceptance_radius`` (m) is finite and > 0.
+    Vectorised: 100,000 waypoints take milliseconds.
+    """
+    return _validate(waypoints, acceptance_radius, merge_tolerance, prepended=False)
+
+
+def _position(position, what: str = 'position') -> Point:
+    """Return a finite NED position as a float 3-tuple; raise ``ValueError`` otherwise."""
+    try:
+        x, y, z = position
+        p = (float(x), float(y), float(z))
+    except (TypeError, ValueError):
+        raise ValueError(f'{what} must be 3 numbers (x, y, z NED m), got {position!r}') \
+            from None
+    if not (math.isfinite(p[0]) and math.isfinite(p[1]) and math.isfinite(p[2])):
+        raise ValueError(f'{what} must be finite, got {p!r}')
+    return p
+
+
+class _Geometry:
+    """
+    Per-segment quantities of one validated path.
+
+    One row per segment, fetched as a list of Python floats only for the active
+    segment (so loading a path stays vectorised and an update stays cheap):
+    ``ax ay az bx by bz ux uy uz l uhx uhy lh rest rest_h`` with ``a = p_k``,
+    ``b = p_{k+1}``, ``u`` the unit direction, ``l`` the length, ``uh``/``lh`` the
+    horizontal unit direction (zero for a vertical segment) and length, and
+    ``rest``/``rest_h`` the total (horizontal) length of the later segments.
+    """
+
+    __slots__ = ('array', 'num_segments', 'shortest', 'table')
+
+    def __init__(self, points: np.ndarray) -> None:
+        self.array = points
+        d = np.diff(points, axis=0)
+        length = np.sqrt(np.sum(d * d, axis=1))
+        length_h = np.hypot(d[:, 0], d[:, 1])
+        direction = d / length[:, None]
+        with np.errstate(invalid='ignore', divide='ignore'):
+            direction_h = np.where(length_h[:, None] > 0.0,
+                                   d[:, :2] / length_h[:, None], 0.0)
+        # Reverse cumulative sums: rest[k] = sum of the lengths of segments k+1 ...
+        rest = np.append(np.cumsum(length[::-1])[::-1][1:], 0.0)
+        rest_h = np.append(np.cumsum(length_h[::-1])[::-1][1:], 0.0)
+        self.num_segments = len(d)
+        self.shortest = float(length.min())
+        self.table = np.column_stack((points[:-1], points[1:], direction, length,
+                                      direction_h, length_h, rest, rest_h))
+
+    def row(self, k: int) -> List[float]:
+        """Return segment ``k``'s quantities as Python floats."""
+        return self.table[k].tolist()
+
+
+class PathManager:
+    """
+    Follow a waypoint path segment by segment (MATH.md §6).
+
+    ``acceptance_radius`` R (m, finite, > 0, below the shortest segment of the path);
+    ``end_behavior`` ``'stop'`` or ``'extrapolate'``: either way the state becomes
+    ``COMPLETE`` after the last waypoint and the segment stays the last one; with
+    ``'extrapolate'`` the guidance keeps following that segment's line, with ``'stop'``
+    it holds the last course. ``planar``: switch on horizontal (x, y) geometry only.
+    """
+
+    def __init__(self, acceptance_radius: float, end_behavior: str = 'stop',
+                 planar: bool = False) -> None:
+        """Create an idle manager (no path)."""
+        self._radius = _check_radius(acceptance_radius)
+        self._end_behavior = self._check_end_behavior(end_behavior)
+        self._planar = bool(planar)
+        self._geometry: Optional[_Geometry] = None
+        self._row: List[float] = []
+        self._segment = 0
+        self._state = PathState.IDLE
+        self._progress: Optional[PathProgress] = None
+
+    # -- settings ------------------------------------------------------------------------
+
+    @staticmethod
+    def _check_end_behavior(end_behavior: str) -> str:
+        if end_behavior not in END_BEHAVIORS:
+            raise ValueError(
+                f'end behavior must be one of {END_BEHAVIORS}, got {end_behavior!r}')
+        return str(end_behavior)
+
+    @property
+    def acceptance_radius(self) -> float:
+        """Return the sphere-of-acceptance radius R (m)."""
+        return self._radius
+
+    @acceptance_radius.setter
+    def acceptance_radius(self, value: float) -> None:
+        radius = _check_radius(value)
+        g = self._geometry
+        if g is not None and radius >= g.shortest:
+            raise ValueError(
+                f'acceptance radius {radius:g} m must be smaller than the shortest segment '
+                f'of the current path ({g.shortest:.6g} m)')
+        self._radius = radius
+
+    @property
+    def end_behavior(self) -> str:
+        """Return the behaviour after the last waypoint: ``'stop'`` or ``'extrapolate'``."""
+        return self._end_behavior
+
+    @end_behavior.setter
+    def end_behavior(self, value: str) -> None:
+        self._end_behavior = self._check_end_behavior(value)
+
+    @property
+    def planar(self) -> bool:
+        """Return whether switching uses only the horizontal coordinates (x, y)."""
+        return self._planar
+
+    @planar.setter
+    def planar(self, value: bool) -> None:
+        self._planar = bool(value)
+
+    # -- state ---------------------------------------------------------------------------
+
+    @property
+    def state(self) -> PathState:
+        """Return the current :class:`PathState`."""
+        return self._state
+
+    @property
+    def segment(self) -> int:
+        """Return the active segment index k (0 when idle)."""
+        return self._segment
+
+    @property
+    def num_segments(self) -> int:
+        """Return the number of segments of the current path (0 when idle)."""
+        return 0 if self._geometry is None else self._geometry.num_segments
+
+    @property
+    def waypoints(self) -> np.ndarray:
+        """Return a copy of the current (merged) waypoints, shape (N, 3); (0, 3) if idle."""
+        if self._geometry is None:
+            return np.zeros((0, 3))
+        return self._geometry.array.copy()
+
+    @property
+    def progress(self) -> Optional[PathProgress]:
+        """Return the latest :class:`PathProgress`, or ``None`` when idle."""
+        return self._progress
+
+    def reset(self) -> None:
+        """Drop the path and go idle."""
+        self._geometry = None
+        self._row = []
+        self._segment = 0
+        self._state = PathState.IDLE
+        self._progress = None
+
+    # -- path ----------------------------------------------------------------------------
+
+    def set_path(self, waypoints, position: Optional[Sequence[float]] = None,
+                 start_from_current_position: bool = False,
+                 select_by_projection: bool = True) -> List[str]:
+        """
+        Validate and activate a new path; return the merge warnings.
+
+        With ``start_from_current_position`` and a ``position`` (NED m), the position is
+        prepended as ``p_0`` (merged if it coincides with the first waypoint) and the
+        path starts at segment 0. Otherwise, with ``select_by_projection`` and a
+        position, it starts at :meth:`select_segment` (a restarted node resumes where the
+        vehicle is); else at segment 0. Raises :class:`PathRejected` (a non-finite
+        ``position`` is rejected as ``'non_finite'``); the old path and state are then
+        untouched.
+        """
+        p = None
+        if position is not None:
+            try:
+                p = _position(position, 'vehicle position')
+            except ValueError as error:
+                raise PathRejected('non_finite', str(error)) from None
+        prepend = bool(start_from_current_position) and p is not None
+        if prepend:
+            try:
+                rows = np.array(waypoints, dtype=float)
+            except (TypeError, ValueError) as error:
+                raise PathRejected(
+                    'bad_shape',
+                    f'waypoints must be an N x 3 array of numbers (NED m): {error}') from None
+            if rows.size == 0:
+                rows = rows.reshape(0, 3)
+            if rows.ndim != 2 or rows.shape[1] != 3:
+                raise PathRejected(
+                    'bad_shape',
+                    f'waypoints must be an N x 3 array (x, y, z NED m), got shape {rows.shape}')
+            candidate = np.vstack((np.array(p)[None, :], rows))
+        else:
+            candidate = waypoints
+        points, warnings = _validate(candidate, self._radius, 1e-6, prepended=prepend)
+        geometry = _Geometry(points)
+
+        segment = 0
+        if not prepend and select_by_projection and p is not None:
+            segment = self._select(geometry, p)
+        self._geometry = geometry
+        self._segment = segment
+        self._row = geometry.row(segment)
+        self._state = PathState.FOLLOWING
+        self._progress = self._make_progress(p, switched=False)
+        return warnings
+
+    def select_segment(self, position: Sequence[float]) -> int:
+        """
+        Return the segment nearest to ``position`` (point-to-segment distance).
+
+        Ties go to the earliest segment. Horizontal distance in planar mode. Vectorised
+        over the segments. Raises ``RuntimeError`` when idle, ``ValueError`` for a
+        non-finite position.
+        """
+        if self._geometry is None:
+            raise RuntimeError('no path: call set_path first')
+        return self._select(self._geometry, _position(position))
+
+    def _select(self, geometry: _Geometry, p: Point) -> int:
+        dims = 2 if self._planar else 3
+        pts = geometry.array[:, :dims]
+        start = pts[:-1]
+        d = pts[1:] - start
+        r = np.asarray(p[:dims]) - start
+        l2 = np.einsum('ij,ij->i', d, d)
+        with np.errstate(invalid='ignore', divide='ignore'):
+            t = np.where(l2 > 0.0, np.einsum('ij,ij->i', r, d) / l2, 0.0)
+        t = np.clip(t, 0.0, 1.0)
+        e = r - t[:, None] * d
+        dist = np.sqrt(np.einsum('ij,ij->i', e, e))
+        best = dist.min()
+        # Ties (within rounding) go to the earliest segment.
+        return int(np.argmax(dist <= best + 1e-9 * (1.0 + best)))
+
+    # -- per-sample update ---------------------------------------------------------------
+
+    def update(self, position: Sequence[float]) -> Optional[PathProgress]:
+        """
+        Advance the active segment for the vehicle at ``position`` (NED m).
+
+        Applies the sphere and along-track switching rules, as many times as they hold
+        (several switches per call are possible). Returns the new :class:`PathProgress`,
+        or ``None`` when idle. Raises ``ValueError`` for a non-finite position. O(1)
+        amortised per call: the segment only moves forward.
+        """
+        g = self._geometry
+        if g is None:
+            return None
+        p = _position(position)
+        switched = False
+        if self._state is PathState.FOLLOWING:
+            px, py, pz = p
+            radius = self._radius
+            planar = self._planar
+            k = self._segment
+            last = g.num_segments - 1
+            while True:
+                ax, ay, az, bx, by, bz, ux, uy, uz, length, uhx, uhy, length_h = \
+                    self._row[:13]
+                if planar:
+                    # A purely vertical segment has nothing to follow in x, y: switch.
+                    hit = (length_h == 0.0
+                           or (bx - px) ** 2 + (by - py) ** 2 <= radius * radius
+                           or (px - ax) * uhx + (py - ay) * uhy >= length_h - radius)
+                else:
+                    hit = ((bx - px) ** 2 + (by - py) ** 2 + (bz - pz) ** 2 <= radius * radius
+                           or ((px - ax) * ux + (py - ay) * uy + (pz - az) * uz
+                               >= length - radius))
+                if not hit:
+                    break
+                switched = True
+                if k == last:
+                    self._state = PathState.COMPLETE
+                    break
+                k += 1
+                self._row = g.row(k)
+            self._segment = k
+        self._progress = self._make_progress(p, switched)
+        return self._progress
+
+    def _make_progress(self, p: Optional[Point], switched: bool) -> PathProgress:
+        ax, ay, az, bx, by, bz, ux, uy, uz, length, uhx, uhy, length_h, rest, rest_h = \
+            self._row
+        if self._state is PathState.COMPLETE:
+            to_go = 0.0
+        elif self._planar:
+            to_go = length_h + rest_h
+            if p is not None and length_h > 0.0:
+                x_e = (p[0] - ax) * uhx + (p[1] - ay) * uhy
+                to_go = max(length_h - x_e, 0.0) + rest_h
+        else:
+            to_go = length + rest
+            if p is not None:
+                x_e = (p[0] - ax) * ux + (p[1] - ay) * uy + (p[2] - az) * uz
+                to_go = max(length - x_e, 0.0) + rest
+        return PathProgress(state=self._state, segment=self._segment,
+                            num_segments=self._geometry.num_segments,
+                            wp_from=(ax, ay, az), wp_to=(bx, by, bz),
+                            switched=switched, distance_to_go=to_go)
