@@ -1,4 +1,5 @@
-"""quatlos_ros: quaternion Line-of-Sight guidance for AUVs (Lekkas & Fossen, 2013).
+"""
+quatlos_ros: quaternion Line-of-Sight guidance for AUVs (Lekkas & Fossen, 2013).
 
 The core modules (``quaternion``, ``los``, ``path``, ``guidance``, ``vehicle``,
 ``autopilot``, ``simulation``) need only numpy; the node modules need rclpy.

@@ -12,14 +12,20 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
+from pathlib import Path
+
 from ament_flake8.main import main_with_errors
 import pytest
+
+# The package's own sources; build/ and install/ trees (pip and colcon) hold copies.
+_ROOT = Path(__file__).resolve().parents[1]
+PATHS = [str(_ROOT / p) for p in ('quatlos_ros', 'test', 'bench', 'setup.py')]
 
 
 @pytest.mark.flake8
 @pytest.mark.linter
 def test_flake8():
-    rc, errors = main_with_errors(argv=[])
+    rc, errors = main_with_errors(argv=[p for p in PATHS if Path(p).exists()])
     assert rc == 0, \
         'Found %d code style errors / warnings:\n' % len(errors) + \
         '\n'.join(errors)

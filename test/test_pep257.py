@@ -12,12 +12,18 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
+from pathlib import Path
+
 from ament_pep257.main import main
 import pytest
+
+_ROOT = Path(__file__).resolve().parents[1]
+# The package's own sources; build/ and install/ trees (pip and colcon) hold copies.
+PATHS = [str(_ROOT / p) for p in ('quatlos_ros', 'test', 'bench', 'setup.py')]
 
 
 @pytest.mark.linter
 @pytest.mark.pep257
 def test_pep257():
-    rc = main(argv=['.', 'test'])
+    rc = main(argv=[p for p in PATHS if Path(p).exists()])
     assert rc == 0, 'Found code style errors / warnings'
