@@ -1,0 +1,625 @@
+"""
+ROS-free closed-loop simulation: guidance + autopilot + 5-DOF REMUS 100 (MATH.md §7).
+
+- :class:`AUVSimulator`: the simulated vehicle (autopilot + RK4 physics) behind the same
+  small interface the ROS ``simulator_node`` uses: ``set_command(q_d, u_d)``, ``step()``.
+- :func:`run_mission`: one closed-loop mission, path manager + LOS law
+  (:class:`quatlos_ros.guidance.Guidance`) at ``guidance_rate``, autopilot + physics at
+  ``physics_rate``; returns a :class:`MissionResult` with every signal as numpy arrays.
+- :func:`run_missions`: many missions in one call (a list of settings and/or a sweep).
+
+Example::
+
+    from quatlos_ros.simulation import run_mission
+    result = run_mission([[0, 0, 0], [100, 0, 10], [100, 100, 10]], lookahead_h=8.0)
+    result.completed, result.summary()
+"""
+
+from dataclasses import dataclass, field
+import itertools
+import math
+import time as _time
+from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+
+from quatlos_ros import quaternion
+from quatlos_ros import vehicle
+from quatlos_ros.autopilot import Autopilot, AutopilotGains
+from quatlos_ros.vehicle import VehicleParameters
+
+
+def _finite_vector(value, size: int, what: str) -> Tuple[float, ...]:
+    try:
+        a = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f'{what} must be {size} numbers, got {value!r}') from None
+    if a.shape != (size,) or not np.all(np.isfinite(a)):
+        raise ValueError(f'{what} must be {size} finite numbers, got {value!r}')
+    return tuple(float(c) for c in a)
+
+
+class AUVSimulator:
+    """
+    One simulated AUV: on-board autopilot + 5-DOF model, fixed-step RK4.
+
+    Parameters
+    ----------
+    params
+        vehicle parameters (default REMUS 100, :func:`quatlos_ros.vehicle.remus100`).
+    gains
+        autopilot gains and actuator limits (default :class:`AutopilotGains`).
+    current_ned
+        constant ocean current, NED m/s.
+    initial_state
+        state vector ``[x, y, z, theta, psi, u, v, w, q, r]`` (default: at rest at the
+        origin, level, heading north).
+    physics_rate
+        Hz; autopilot and RK4 both run once per physics step.
+
+    Until :meth:`set_command` is called the autopilot holds the initial attitude with a
+    surge set-point of 0 m/s.
+
+    """
+
+    def __init__(self, params: Optional[VehicleParameters] = None,
+                 gains: Optional[AutopilotGains] = None,
+                 current_ned: Sequence[float] = (0.0, 0.0, 0.0),
+                 initial_state: Optional[Sequence[float]] = None,
+                 physics_rate: float = 50.0) -> None:
+        """Create the simulator; ``ValueError`` on any invalid argument."""
+        self.params = params if params is not None else vehicle.remus100()
+        self.gains = gains if gains is not None else AutopilotGains()
+        rate = float(physics_rate)
+        if not (math.isfinite(rate) and rate > 0.0):
+            raise ValueError(f'physics_rate must be a finite rate > 0 Hz, got {physics_rate!r}')
+        self.physics_rate = rate
+        self.dt = 1.0 / rate
+        self.current_ned = _finite_vector(current_ned, 3, 'current_ned')
+        if initial_state is None:
+            initial_state = np.zeros(vehicle.STATE_SIZE)
+        s0 = _finite_vector(initial_state, vehicle.STATE_SIZE,
+                            'initial_state [x, y, z, theta, psi, u, v, w, q, r]')
+        if abs(s0[3]) >= self.params.max_pitch:
+            raise ValueError(f'initial pitch {s0[3]!r} rad is beyond the pitch bound '
+                             f'{self.params.max_pitch!r} rad')
+        s0 = s0[:4] + (vehicle.wrap_angle(s0[4]),) + s0[5:]
+        self._initial = s0
+        self._model = vehicle.model(self.params)
+        self._autopilot = Autopilot(self.gains, self.params)
+        self.reset()
+
+    # ------------------------------------------------------------------ control
+
+    def reset(self) -> None:
+        """Return to the initial state, time 0, default command, counters cleared."""
+        self._state = self._initial
+        self._steps = 0
+        self._tau = (0.0, 0.0, 0.0)
+        self._limit_count = 0
+        self._autopilot.reset()
+        self._attitude = vehicle.attitude_quaternion(self._state)
+        self._q_desired = self._attitude
+        self._surge_setpoint = 0.0
+
+    def set_command(self, q_desired: Sequence[float], surge_setpoint: float) -> None:
+        """
+        Set the autopilot's desired attitude (w, x, y, z) and surge set-point (m/s).
+
+        ``q_desired`` is normalised. ``ValueError`` (and the previous command kept) for a
+        zero or non-finite quaternion or a non-finite surge set-point.
+        """
+        try:
+            q = tuple(float(c) for c in q_desired)
+        except (TypeError, ValueError):
+            raise ValueError(f'q_desired must be 4 numbers (w, x, y, z), got {q_desired!r}'
+                             ) from None
+        if len(q) != 4:
+            raise ValueError(f'q_desired must have 4 components (w, x, y, z), got {len(q)}')
+        q = quaternion.normalize(q)   # ValueError on zero / non-finite
+        u_d = float(surge_setpoint)
+        if not math.isfinite(u_d):
+            raise ValueError(f'surge_setpoint must be finite, got {surge_setpoint!r}')
+        self._q_desired = q
+        self._surge_setpoint = u_d
+
+    def step(self) -> None:
+        """Advance one physics step: autopilot, then one RK4 step of the vehicle."""
+        self._run(1)
+
+    def advance(self, duration: float) -> int:
+        """Advance ``duration`` seconds (rounded to whole physics steps); return the steps."""
+        d = float(duration)
+        if not (math.isfinite(d) and d >= 0.0):
+            raise ValueError(f'duration must be finite and >= 0 s, got {duration!r}')
+        n = int(round(d * self.physics_rate))
+        self._run(n)
+        return n
+
+    def _run(self, n: int) -> None:
+        """Advance ``n`` physics steps (the hot loop: plain floats, locals only)."""
+        if n <= 0:
+            return
+        step = self._model.step
+        control = self._autopilot.update_fast
+        from_yaw_pitch = quaternion.from_yaw_pitch
+        cn, ce, cd = self.current_ned
+        dt = self.dt
+        qd = self._q_desired
+        ud = self._surge_setpoint
+        s = self._state
+        att = self._attitude
+        tau = self._tau
+        limits = 0
+        for _ in range(n):
+            tau = control(att, s[5], s[8], s[9], qd, ud, dt)
+            s, limited = step(s, tau[0], tau[1], tau[2], cn, ce, cd, dt)
+            if limited:
+                limits += 1
+            att = from_yaw_pitch(s[4], s[3])
+        self._state = s
+        self._attitude = att
+        self._tau = tau
+        self._steps += n
+        self._limit_count += limits
+
+    # ------------------------------------------------------------------ read-out
+
+    @property
+    def time(self) -> float:
+        """Return the simulation time since the last reset, s."""
+        return self._steps * self.dt
+
+    @property
+    def steps(self) -> int:
+        """Return the number of physics steps since the last reset."""
+        return self._steps
+
+    @property
+    def state(self) -> np.ndarray:
+        """Return a copy of the state ``[x, y, z, theta, psi, u, v, w, q, r]``."""
+        return np.array(self._state)
+
+    def set_state(self, state: Sequence[float]) -> None:
+        """Overwrite the vehicle state (the autopilot integrator is kept)."""
+        s = _finite_vector(state, vehicle.STATE_SIZE, 'state')
+        self._state = s[:4] + (vehicle.wrap_angle(s[4]),) + s[5:]
+        self._attitude = vehicle.attitude_quaternion(self._state)
+
+    @property
+    def position(self) -> np.ndarray:
+        """Return the NED position, m, shape (3,)."""
+        return np.array(self._state[:3])
+
+    @property
+    def attitude(self) -> quaternion.Quaternion:
+        """Return the attitude quaternion ``q_z(psi) ⊗ q_y(theta)``, (w, x, y, z), w >= 0."""
+        return self._attitude
+
+    @property
+    def body_velocity(self) -> np.ndarray:
+        """Return the body linear velocity (u, v, w) over ground (m/s), shape (3,)."""
+        return np.array(self._state[5:8])
+
+    @property
+    def nu(self) -> np.ndarray:
+        """Return ``nu = (u, v, w, q, r)`` (m/s, rad/s), shape (5,)."""
+        return np.array(self._state[5:])
+
+    @property
+    def ned_velocity(self) -> np.ndarray:
+        """Return the NED velocity over ground (m/s), shape (3,)."""
+        return vehicle.ned_velocity(self._state)
+
+    @property
+    def last_tau(self) -> np.ndarray:
+        """Return the last autopilot output ``(X, M, N)`` (N, N m, N m)."""
+        return np.array(self._tau)
+
+    @property
+    def command(self) -> Tuple[quaternion.Quaternion, float]:
+        """Return the command in force: ``(q_desired, surge_setpoint)``."""
+        return self._q_desired, self._surge_setpoint
+
+    @property
+    def pitch_limited(self) -> bool:
+        """Return True if the pitch bound was hit since the last reset."""
+        return self._limit_count > 0
+
+    @property
+    def pitch_limit_count(self) -> int:
+        """Return how many physics steps ended on the pitch bound since the last reset."""
+        return self._limit_count
+
+    @property
+    def autopilot(self) -> Autopilot:
+        """Return the on-board autopilot; read it, the simulator drives it."""
+        return self._autopilot
+
+
+# ---------------------------------------------------------------------------------------
+# closed-loop missions
+
+
+@dataclass
+class MissionResult:
+    """
+    Everything one closed-loop mission produced (Fossen MSS style: all signals).
+
+    Time series are sampled once per guidance step (``t`` in s): ``position`` (N, 3) NED
+    m, ``attitude`` (N, 4) (w, x, y, z), ``velocity`` (N, 5) = (u, v, w, q, r),
+    ``desired_attitude`` (N, 4), ``cross_track_error``, ``vertical_track_error``,
+    ``along_track_error`` (N,) m, ``active_segment`` (N,) int, ``los_point`` (N, 3),
+    ``distance_to_go`` (N,) m, ``tau`` (N, 3) = the autopilot output (X N, M N m, N N m)
+    applied just before the sample.
+    """
+
+    t: np.ndarray
+    position: np.ndarray
+    attitude: np.ndarray
+    velocity: np.ndarray
+    desired_attitude: np.ndarray
+    cross_track_error: np.ndarray
+    vertical_track_error: np.ndarray
+    along_track_error: np.ndarray
+    active_segment: np.ndarray
+    los_point: np.ndarray
+    distance_to_go: np.ndarray
+    tau: np.ndarray
+    waypoints: np.ndarray
+    completed: bool
+    completion_time: Optional[float]
+    duration: float
+    wall_time: float
+    pitch_limit_count: int
+    settings: Dict[str, Any] = field(default_factory=dict)
+    warnings: List[str] = field(default_factory=list)
+    convergence_threshold: float = 1.0
+
+    # -------------------------------------------------------------- derived signals
+
+    @property
+    def psi(self) -> np.ndarray:
+        """Return the yaw angle (rad) per sample."""
+        return quaternion.to_yaw_pitch_batch(self.attitude)[0]
+
+    @property
+    def theta(self) -> np.ndarray:
+        """Return the pitch angle (rad) per sample."""
+        return quaternion.to_yaw_pitch_batch(self.attitude)[1]
+
+    @property
+    def psi_d(self) -> np.ndarray:
+        """Return the desired yaw (rad) per sample."""
+        return quaternion.to_yaw_pitch_batch(self.desired_attitude)[0]
+
+    @property
+    def theta_d(self) -> np.ndarray:
+        """Return the desired pitch (rad) per sample."""
+        return quaternion.to_yaw_pitch_batch(self.desired_attitude)[1]
+
+    @property
+    def track_error(self) -> np.ndarray:
+        """Return the distance to the path line, ``sqrt(y_e² + z_e²)`` (m)."""
+        return np.hypot(self.cross_track_error, self.vertical_track_error)
+
+    @property
+    def along_path_distance(self) -> np.ndarray:
+        """Return the distance travelled along the path (m): segments done + x_e."""
+        wp = self.waypoints
+        lengths = np.linalg.norm(np.diff(wp, axis=0), axis=1)
+        before = np.concatenate(([0.0], np.cumsum(lengths)))
+        seg = np.clip(self.active_segment, 0, len(lengths) - 1)
+        return before[seg] + self.along_track_error
+
+    @property
+    def convergence_time(self) -> Optional[float]:
+        """Return the first time (s) the track error fell below the threshold, or None."""
+        idx = np.flatnonzero(self.track_error < self.convergence_threshold)
+        return float(self.t[idx[0]]) if idx.size else None
+
+    @property
+    def real_time_factor(self) -> float:
+        """Return simulated seconds per wall-clock second."""
+        return self.duration / self.wall_time if self.wall_time > 0.0 else math.inf
+
+    def _after_convergence(self) -> np.ndarray:
+        idx = np.flatnonzero(self.track_error < self.convergence_threshold)
+        mask = np.zeros(self.t.shape, dtype=bool)
+        if idx.size:
+            mask[idx[0]:] = True
+        return mask
+
+    def summary(self) -> Dict[str, Any]:
+        """
+        Return the headline figures (m, s); errors are taken after convergence.
+
+        Convergence: the first sample with ``sqrt(y_e² + z_e²)`` below
+        ``convergence_threshold``. Keys: completed, time_to_complete, convergence_time,
+        rms/max cross-track and vertical-track error, duration, real_time_factor,
+        pitch_limit_count.
+        """
+        mask = self._after_convergence()
+
+        def rms(a):
+            return float(np.sqrt(np.mean(a[mask] ** 2))) if mask.any() else math.nan
+
+        def peak(a):
+            return float(np.max(np.abs(a[mask]))) if mask.any() else math.nan
+
+        return {
+            'completed': self.completed,
+            'time_to_complete': self.completion_time,
+            'convergence_time': self.convergence_time,
+            'rms_cross_track_error': rms(self.cross_track_error),
+            'max_cross_track_error': peak(self.cross_track_error),
+            'rms_vertical_track_error': rms(self.vertical_track_error),
+            'max_vertical_track_error': peak(self.vertical_track_error),
+            'duration': self.duration,
+            'real_time_factor': self.real_time_factor,
+            'pitch_limit_count': self.pitch_limit_count,
+        }
+
+    @property
+    def rms_cross_track_error(self) -> float:
+        """Return the RMS cross-track error after convergence (m)."""
+        return self.summary()['rms_cross_track_error']
+
+    @property
+    def max_cross_track_error(self) -> float:
+        """Return the largest |cross-track error| after convergence (m)."""
+        return self.summary()['max_cross_track_error']
+
+    @property
+    def rms_vertical_track_error(self) -> float:
+        """Return the RMS vertical-track error after convergence (m)."""
+        return self.summary()['rms_vertical_track_error']
+
+    @property
+    def max_vertical_track_error(self) -> float:
+        """Return the largest |vertical-track error| after convergence (m)."""
+        return self.summary()['max_vertical_track_error']
+
+
+def default_initial_state(waypoints: Sequence[Sequence[float]],
+                          surge_speed: float) -> np.ndarray:
+    """Return the state at the first waypoint, heading along the first segment, level."""
+    wp = np.asarray(waypoints, dtype=float)
+    if wp.ndim != 2 or wp.shape[0] < 2 or wp.shape[1] != 3:
+        return vehicle.initial_state(u=surge_speed)
+    d = wp[1] - wp[0]
+    psi = math.atan2(d[1], d[0]) if math.hypot(d[0], d[1]) > 0.0 else 0.0
+    return vehicle.initial_state(wp[0], psi=psi, u=surge_speed)
+
+
+def run_mission(waypoints: Sequence[Sequence[float]], *,
+                mode: str = 'coupled',
+                representation: str = 'quaternion',
+                lookahead_h: float = 8.0,
+                lookahead_v: float = 8.0,
+                acceptance_radius: float = 3.0,
+                compensate_sideslip: bool = True,
+                compensate_angle_of_attack: bool = True,
+                end_behavior: str = 'stop',
+                current_ned: Sequence[float] = (0.0, 0.0, 0.0),
+                initial_state: Optional[Sequence[float]] = None,
+                surge_speed: float = 1.5,
+                guidance_rate: float = 10.0,
+                physics_rate: float = 50.0,
+                max_duration: Optional[float] = None,
+                params: Optional[VehicleParameters] = None,
+                gains: Optional[AutopilotGains] = None,
+                convergence_threshold: float = 1.0,
+                stop_on_complete: bool = True) -> MissionResult:
+    """
+    Fly one closed-loop mission without ROS and return every signal.
+
+    Guidance (path manager + LOS law, :mod:`quatlos_ros.guidance`) runs at
+    ``guidance_rate`` Hz on the true state; its desired attitude and ``surge_speed``
+    (m/s) are held for the autopilot + RK4 physics running at ``physics_rate`` Hz
+    (which must be a whole multiple of ``guidance_rate``).
+
+    Parameters
+    ----------
+    waypoints
+        (N, 3) NED m, N >= 2.
+    mode
+        'coupled', 'horizontal' or 'vertical' (MATH.md §3).
+    representation
+        'quaternion' (the trig-free law) or 'euler' (reference law, converted).
+    lookahead_h
+        horizontal lookahead Delta_h, m.
+    lookahead_v
+        vertical lookahead Delta_v, m.
+    acceptance_radius
+        radius of the sphere of acceptance, m (MATH.md §6).
+    compensate_sideslip
+        subtract the measured sideslip beta from the desired heading.
+    compensate_angle_of_attack
+        add the measured angle of attack alpha to the desired pitch.
+    end_behavior
+        'stop' or 'extrapolate' after the last waypoint.
+    current_ned
+        constant ocean current, NED m/s.
+    initial_state
+        ``[x, y, z, theta, psi, u, v, w, q, r]``; default at the first waypoint,
+        heading along the first segment, surging at ``surge_speed``.
+    surge_speed
+        surge set-point for the autopilot, m/s.
+    guidance_rate
+        guidance (and sampling) rate, Hz.
+    physics_rate
+        autopilot + RK4 rate, Hz, a whole multiple of ``guidance_rate``.
+    max_duration
+        s of simulated time; default ``60 + 3 * path length / surge_speed``.
+    params
+        vehicle parameters (default REMUS 100).
+    gains
+        autopilot gains and actuator limits (default :class:`AutopilotGains`).
+    convergence_threshold
+        m, for the summary: errors count from the first time the track error is below.
+    stop_on_complete
+        end the run at the last waypoint (else run to ``max_duration``).
+
+    Raises ``ValueError`` for invalid settings and ``quatlos_ros.path.PathRejected`` for
+    an invalid path.
+
+    """
+    from quatlos_ros.guidance import Guidance, GuidanceConfig
+    from quatlos_ros.path import PathState
+
+    settings = {
+        'mode': mode, 'representation': representation, 'lookahead_h': lookahead_h,
+        'lookahead_v': lookahead_v, 'acceptance_radius': acceptance_radius,
+        'compensate_sideslip': compensate_sideslip,
+        'compensate_angle_of_attack': compensate_angle_of_attack,
+        'end_behavior': end_behavior, 'current_ned': tuple(current_ned),
+        'surge_speed': surge_speed, 'guidance_rate': guidance_rate,
+        'physics_rate': physics_rate, 'max_duration': max_duration,
+    }
+    u_d = float(surge_speed)
+    if not math.isfinite(u_d):
+        raise ValueError(f'surge_speed must be finite, got {surge_speed!r}')
+    g_rate = float(guidance_rate)
+    p_rate = float(physics_rate)
+    if not (math.isfinite(g_rate) and g_rate > 0.0):
+        raise ValueError(f'guidance_rate must be a finite rate > 0 Hz, got {guidance_rate!r}')
+    if not (math.isfinite(p_rate) and p_rate > 0.0):
+        raise ValueError(f'physics_rate must be a finite rate > 0 Hz, got {physics_rate!r}')
+    ratio = p_rate / g_rate
+    substeps = int(round(ratio))
+    if substeps < 1 or abs(ratio - substeps) > 1e-9 * ratio:
+        raise ValueError(f'physics_rate ({p_rate} Hz) must be a whole multiple of '
+                         f'guidance_rate ({g_rate} Hz)')
+
+    config = GuidanceConfig(
+        mode=mode, lookahead_horizontal=float(lookahead_h),
+        lookahead_vertical=float(lookahead_v), acceptance_radius=float(acceptance_radius),
+        compensate_sideslip=bool(compensate_sideslip),
+        compensate_angle_of_attack=bool(compensate_angle_of_attack),
+        end_behavior=end_behavior, representation=representation)
+    guidance = Guidance(config)          # ValueError with the reasons
+    if initial_state is None:
+        initial_state = default_initial_state(waypoints, u_d)
+    sim = AUVSimulator(params=params, gains=gains, current_ned=current_ned,
+                       initial_state=initial_state, physics_rate=p_rate)
+    settings['actuator_limits'] = {
+        'max_surge_force': sim.gains.max_surge_force,
+        'max_reverse_force': sim.gains.max_reverse_force,
+        'max_pitch_moment': sim.gains.max_pitch_moment,
+        'max_yaw_moment': sim.gains.max_yaw_moment}
+    warnings = list(guidance.set_path(waypoints, position=sim.position))
+    wp = guidance.waypoints
+    if max_duration is None:
+        length = float(np.sum(np.linalg.norm(np.diff(wp, axis=0), axis=1)))
+        max_duration = 60.0 + 3.0 * length / max(abs(u_d), 0.1)
+    max_duration = float(max_duration)
+    if not (math.isfinite(max_duration) and max_duration > 0.0):
+        raise ValueError(f'max_duration must be a finite time > 0 s, got {max_duration!r}')
+    max_updates = int(math.floor(max_duration * g_rate + 1e-9))
+
+    rows = []
+    append = rows.append
+    complete = PathState.COMPLETE
+    completed = False
+    completion_time = None
+    step_guidance = guidance.step
+    run_physics = sim._run
+    dt_g = 1.0 / g_rate
+    wall0 = _time.perf_counter()
+    k = 0
+    while True:
+        s = sim._state
+        att = sim._attitude
+        out = step_guidance(s[:3], s[5:8], att)
+        t = k * dt_g
+        append((t, s, att, out.quaternion, out.cross_track_error,
+                out.vertical_track_error, out.along_track_error, out.segment,
+                out.los_point, out.distance_to_go, sim._tau))
+        if out.state is complete and not completed:
+            completed = True
+            completion_time = t
+            if stop_on_complete:
+                break
+        if k >= max_updates:
+            break
+        sim.set_command(out.quaternion, u_d)
+        run_physics(substeps)
+        k += 1
+    wall = _time.perf_counter() - wall0
+
+    if sim.pitch_limit_count:
+        warnings.append(f'pitch bound of {math.degrees(sim.params.max_pitch):.1f} deg hit '
+                        f'in {sim.pitch_limit_count} physics steps; the attitude there is '
+                        'clipped, not physical')
+    if not completed:
+        warnings.append(f'mission not completed within {max_duration:.1f} s')
+    cols = list(zip(*rows))
+    states = np.array(cols[1], dtype=float)
+    return MissionResult(
+        t=np.array(cols[0], dtype=float),
+        position=states[:, :3].copy(),
+        attitude=np.array(cols[2], dtype=float),
+        velocity=states[:, 5:].copy(),
+        desired_attitude=np.array(cols[3], dtype=float),
+        cross_track_error=np.array(cols[4], dtype=float),
+        vertical_track_error=np.array(cols[5], dtype=float),
+        along_track_error=np.array(cols[6], dtype=float),
+        active_segment=np.array(cols[7], dtype=int),
+        los_point=np.array(cols[8], dtype=float),
+        distance_to_go=np.array(cols[9], dtype=float),
+        tau=np.array(cols[10], dtype=float),
+        waypoints=np.array(wp, dtype=float),
+        completed=completed,
+        completion_time=completion_time,
+        duration=float(cols[0][-1]),
+        wall_time=wall,
+        pitch_limit_count=sim.pitch_limit_count,
+        settings=settings,
+        warnings=warnings,
+        convergence_threshold=float(convergence_threshold),
+    )
+
+
+def _expand(runs: Optional[Iterable[Mapping[str, Any]]],
+            sweep: Optional[Mapping[str, Sequence[Any]]],
+            common: Mapping[str, Any]) -> List[Dict[str, Any]]:
+    base = [dict(r) for r in runs] if runs is not None else [{}]
+    if sweep:
+        names = list(sweep)
+        combos = [dict(zip(names, values))
+                  for values in itertools.product(*(list(sweep[n]) for n in names))]
+    else:
+        combos = [{}]
+    return [{**common, **r, **c} for r in base for c in combos]
+
+
+def _run_kwargs(kwargs: Dict[str, Any]) -> MissionResult:
+    kwargs = dict(kwargs)
+    waypoints = kwargs.pop('waypoints')
+    return run_mission(waypoints, **kwargs)
+
+
+def run_missions(runs: Optional[Iterable[Mapping[str, Any]]] = None, *,
+                 sweep: Optional[Mapping[str, Sequence[Any]]] = None,
+                 workers: int = 1, **common: Any) -> List[MissionResult]:
+    """
+    Run many missions in one call; return their results in order.
+
+    Each mission's keyword arguments are ``common``, updated by one entry of ``runs``
+    (a list of dicts, e.g. one per initial state), updated by one combination of
+    ``sweep`` (a dict name -> values; all combinations, e.g.
+    ``{'lookahead_h': [4, 8, 16]}``). ``waypoints`` may be given in any of them.
+    ``workers > 1`` runs the missions in that many processes.
+
+    Example: ``run_missions(waypoints=wps, sweep={'lookahead_h': [4.0, 8.0, 16.0]})``.
+    """
+    jobs = _expand(runs, sweep, common)
+    for i, job in enumerate(jobs):
+        if 'waypoints' not in job:
+            raise ValueError(f'mission {i} has no waypoints')
+    if workers is None or workers <= 1 or len(jobs) <= 1:
+        return [_run_kwargs(job) for job in jobs]
+    from concurrent.futures import ProcessPoolExecutor
+    with ProcessPoolExecutor(max_workers=int(workers)) as pool:
+        return list(pool.map(_run_kwargs, jobs))

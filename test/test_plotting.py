@@ -1,0 +1,26 @@
+"""Tests of the mission plot (quatlos_ros.plotting)."""
+
+import numpy as np
+import pytest
+
+from quatlos_ros.simulation import run_mission
+
+pytest.importorskip('matplotlib')
+
+
+def test_plot_mission_writes_a_non_trivial_png(tmp_path):
+    from matplotlib import image
+
+    from quatlos_ros.plotting import plot_mission
+
+    result = run_mission([[0.0, 0.0, 0.0], [60.0, 0.0, 10.0], [60.0, 60.0, 10.0]],
+                         current_ned=(0.1, 0.2, 0.0))
+    out = tmp_path / 'plots' / 'mission.png'
+    assert plot_mission(result, str(out)) == str(out)
+    assert out.stat().st_size > 50_000                 # many panels with data, not blank
+    with open(out, 'rb') as f:
+        assert f.read(8) == b'\x89PNG\r\n\x1a\n'
+    img = image.imread(str(out))
+    assert img.shape[0] > 1000 and img.shape[1] > 1000
+    # not a single colour: the plot has lines on it
+    assert np.std(img[..., :3]) > 0.05
