@@ -24,7 +24,7 @@ setup(
             sorted(glob('config/*.yaml'))),
     ],
     python_requires='>=3.10',
-    install_requires=['setuptools', 'numpy>=1.24'],
+    install_requires=['setuptools', 'numpy>=1.24', 'PyYAML>=5.4'],
     extras_require={
         'ros': ROS_WHEELS,
         'plot': ['matplotlib>=3.6'],
