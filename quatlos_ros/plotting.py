@@ -125,32 +125,13 @@ def plot_mission(result: Any, path: str, *, title: Optional[str] = None,
     ax.grid(True, alpha=0.3)
     ax.legend(loc='best', fontsize=8)
 
-    # actuator use
+    # actuator use; a run recorded over ROS carries no forces: show the speeds instead
     ax = fig.add_subplot(grid[3, :])
-    tau = np.asarray(r.tau)
-    limits = settings.get('actuator_limits') or {}
-    ax.plot(t, tau[:, 0], color='tab:green', label='thrust X (N)')
-    ax.set_xlabel('time (s)')
-    ax.set_ylabel('thrust (N)', color='tab:green')
-    ax2 = ax.twinx()
-    ax2.plot(t, tau[:, 1], color='tab:purple', label='pitch moment M (N m)')
-    ax2.plot(t, tau[:, 2], color='tab:brown', label='yaw moment N (N m)')
-    ax2.set_ylabel('moment (N m)')
-    if 'max_pitch_moment' in limits:
-        lim = limits['max_pitch_moment']
-        ax2.axhline(lim, color='tab:purple', ls=':', lw=0.8)
-        ax2.axhline(-lim, color='tab:purple', ls=':', lw=0.8)
-    if 'max_yaw_moment' in limits and limits.get('max_yaw_moment') != limits.get(
-            'max_pitch_moment'):
-        lim = limits['max_yaw_moment']
-        ax2.axhline(lim, color='tab:brown', ls=':', lw=0.8)
-        ax2.axhline(-lim, color='tab:brown', ls=':', lw=0.8)
-    if 'max_surge_force' in limits:
-        ax.axhline(limits['max_surge_force'], color='tab:green', ls=':', lw=0.8)
-    ax.set_title('Actuator use (dotted: limits)')
-    ax.grid(True, alpha=0.3)
-    lines = ax.get_lines()[:1] + ax2.get_lines()[:2]
-    ax.legend(lines, [ln.get_label() for ln in lines], loc='upper right', fontsize=8)
+    tau = np.asarray(r.tau, dtype=float)
+    if tau.size and np.isfinite(tau).any():
+        _plot_actuators(ax, t, tau, settings)
+    else:
+        _plot_speeds(ax, t, np.asarray(r.velocity, dtype=float))
 
     fig.suptitle(title or _headline(r), fontsize=12)
     directory = os.path.dirname(os.path.abspath(path))
@@ -180,3 +161,43 @@ def _headline(r) -> str:
         f"(max {s['max_vertical_track_error']:.2f})",
     ]
     return 'quatlos_ros mission: ' + ', '.join(parts)
+
+
+def _plot_actuators(ax, t, tau, settings):
+    """Thrust and moments with their limits, on twin axes."""
+    limits = settings.get('actuator_limits') or {}
+    ax.plot(t, tau[:, 0], color='tab:green', label='thrust X (N)')
+    ax.set_xlabel('time (s)')
+    ax.set_ylabel('thrust (N)', color='tab:green')
+    ax2 = ax.twinx()
+    ax2.plot(t, tau[:, 1], color='tab:purple', label='pitch moment M (N m)')
+    ax2.plot(t, tau[:, 2], color='tab:brown', label='yaw moment N (N m)')
+    ax2.set_ylabel('moment (N m)')
+    if 'max_pitch_moment' in limits:
+        lim = limits['max_pitch_moment']
+        ax2.axhline(lim, color='tab:purple', ls=':', lw=0.8)
+        ax2.axhline(-lim, color='tab:purple', ls=':', lw=0.8)
+    if 'max_yaw_moment' in limits and limits.get('max_yaw_moment') != limits.get(
+            'max_pitch_moment'):
+        lim = limits['max_yaw_moment']
+        ax2.axhline(lim, color='tab:brown', ls=':', lw=0.8)
+        ax2.axhline(-lim, color='tab:brown', ls=':', lw=0.8)
+    if 'max_surge_force' in limits:
+        ax.axhline(limits['max_surge_force'], color='tab:green', ls=':', lw=0.8)
+    ax.set_title('Actuator use (dotted: limits)')
+    ax.grid(True, alpha=0.3)
+    lines = ax.get_lines()[:1] + ax2.get_lines()[:2]
+    ax.legend(lines, [ln.get_label() for ln in lines], loc='upper right', fontsize=8)
+
+
+def _plot_speeds(ax, t, velocity):
+    """Body velocities u, v, w when no actuator forces were recorded."""
+    for k, (name, color) in enumerate((('surge u', 'tab:green'), ('sway v', 'tab:purple'),
+                                       ('heave w', 'tab:brown'))):
+        if velocity.ndim == 2 and velocity.shape[1] > k:
+            ax.plot(t, velocity[:, k], color=color, label=f'{name} (m/s)')
+    ax.set_xlabel('time (s)')
+    ax.set_ylabel('speed (m/s)')
+    ax.set_title('Body velocity (actuator forces not recorded in this run)')
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc='upper right', fontsize=8)

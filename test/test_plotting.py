@@ -24,3 +24,21 @@ def test_plot_mission_writes_a_non_trivial_png(tmp_path):
     assert img.shape[0] > 1000 and img.shape[1] > 1000
     # not a single colour: the plot has lines on it
     assert np.std(img[..., :3]) > 0.05
+
+
+def test_plot_of_a_run_without_actuator_data_shows_speeds(tmp_path):
+    """A run recorded over ROS has no forces (NaN tau): the PNG is still complete."""
+    pytest.importorskip('matplotlib')
+    import dataclasses
+
+    from matplotlib.image import imread
+
+    from quatlos_ros.plotting import plot_mission
+    from quatlos_ros.simulation import run_mission
+
+    result = run_mission([[0.0, 0.0, 0.0], [40.0, 0.0, 2.0]], max_duration=60.0)
+    no_tau = dataclasses.replace(result, tau=np.full_like(result.tau, np.nan))
+    png = plot_mission(no_tau, str(tmp_path / 'ros_run.png'))
+    image = imread(png)
+    assert image.shape[0] > 500 and image.shape[1] > 500
+    assert image.std() > 0.05          # not blank
