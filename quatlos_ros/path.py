@@ -30,6 +30,10 @@ Point = Tuple[float, float, float]
 
 END_BEHAVIORS = ('stop', 'extrapolate')
 
+#: Largest accepted coordinate magnitude, m. Anything beyond cannot be a real path, and the
+#: squares in the geometry would lose all precision or overflow (1e155 squared is inf).
+MAX_COORDINATE = 1.0e12
+
 # At most this many merge warnings are listed one by one; the rest are summarised.
 _MAX_MERGE_WARNINGS = 10
 
@@ -38,7 +42,7 @@ class PathRejected(ValueError):
     """
     A candidate path that cannot be followed; the previous path stays active.
 
-    ``reason`` is a stable code: ``'bad_shape'``, ``'non_finite'``,
+    ``reason`` is a stable code: ``'bad_shape'``, ``'non_finite'``, ``'out_of_range'``,
     ``'too_few_waypoints'`` or ``'acceptance_radius_too_large'``; ``str(error)`` is the
     human-readable explanation.
     """
@@ -128,6 +132,14 @@ def _validate(waypoints, acceptance_radius: float, merge_tolerance: float,
             'non_finite',
             f'{_label(int(row), prepended)} has a non-finite coordinate '
             f'{"xyz"[col]} = {float(points[row, col])!r}: {points[row].tolist()}')
+
+    too_far = np.abs(points) > MAX_COORDINATE
+    if too_far.any():
+        row, col = np.argwhere(too_far)[0]
+        raise PathRejected(
+            'out_of_range',
+            f'{_label(int(row), prepended)} has coordinate {"xyz"[col]} = '
+            f'{float(points[row, col]):g} m, beyond the plausible {MAX_COORDINATE:g} m')
 
     warnings: List[str] = []
     if len(points) > 1:

@@ -617,3 +617,14 @@ def test_update_work_is_independent_of_path_length(monkeypatch):
         assert fetched == list(range(1, visited[-1] + 1))
     assert segments['long'] == segments['short']
     assert segments['long'][-1] == 50
+
+
+@pytest.mark.parametrize('bad', [1.0e13, -1.0e155, 1.0e300])
+def test_coordinates_beyond_plausible_range_are_rejected_and_old_path_kept(bad):
+    manager = _advanced_manager()
+    before_points, before_progress = manager.waypoints, manager.progress
+    with pytest.raises(PathRejected) as info:
+        manager.set_path([[0.0, 0.0, 0.0], [10.0, bad, 0.0], [20.0, 0.0, 0.0]])
+    assert info.value.reason == 'out_of_range'
+    assert 'waypoint 1' in str(info.value) and 'y' in str(info.value)
+    _assert_unchanged(manager, before_points, before_progress)
