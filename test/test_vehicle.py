@@ -171,7 +171,8 @@ def _body_current(theta, psi, current):
 
 
 def test_motion_in_a_uniform_current_is_the_still_water_motion_carried_along():
-    """Galilean invariance: relative to the water a constant current changes nothing.
+    """
+    Galilean invariance: relative to the water a constant current changes nothing.
 
     Same thrust and moments, same velocity relative to the water: the attitude history is
     identical and the position is the still-water one plus ``v_c t``, while the vehicle
