@@ -9,9 +9,11 @@ from dataclasses import dataclass, fields, replace
 import math
 from typing import List, NamedTuple, Optional, Sequence, Tuple
 
+import numpy as np
+
 from quatlos_ros import los
 from quatlos_ros import quaternion as quat
-from quatlos_ros.path import PathManager, PathProgress, PathState
+from quatlos_ros.path import PathManager, PathProgress, PathRejected, PathState
 
 MODES = ('coupled', 'horizontal', 'vertical')
 END_BEHAVIORS = ('stop', 'extrapolate')
@@ -139,6 +141,7 @@ class Guidance:
         self._config = config
         self._path = PathManager(config.acceptance_radius, config.end_behavior,
                                  planar=config.mode == 'horizontal')
+        self._unanchored: Optional[np.ndarray] = None   # path given before any position
 
     @property
     def config(self) -> GuidanceConfig:
@@ -163,16 +166,38 @@ class Guidance:
         self._config = config
 
     def set_path(self, waypoints, position: Optional[Sequence[float]] = None) -> List[str]:
-        """Replace the path; return merge warnings. Raise ``PathRejected``, old path kept."""
+        """
+        Replace the path; return merge warnings. Raise ``PathRejected``, old path kept.
+
+        Without a position (no odometry yet, e.g. a node restarted mid-mission) the path
+        starts on segment 0 and is anchored on the first :meth:`step`: the segment is then
+        picked by projection, or the position prepended, as the settings ask (MATH.md §6).
+        """
+        warnings = self._set_path(waypoints, position)
+        self._unanchored = np.array(waypoints, dtype=float) if position is None else None
+        return warnings
+
+    def _set_path(self, waypoints, position) -> List[str]:
         cfg = self._config
         return self._path.set_path(
             waypoints, position,
             start_from_current_position=cfg.start_from_current_position,
             select_by_projection=cfg.select_segment_by_projection)
 
+    def _anchor(self, position: Sequence[float]) -> None:
+        waypoints, self._unanchored = self._unanchored, None
+        cfg = self._config
+        if cfg.select_segment_by_projection or cfg.start_from_current_position:
+            try:
+                self._set_path(waypoints, position)
+            except PathRejected:
+                # Prepending made a segment shorter than R: follow the path as given.
+                pass
+
     def reset(self) -> None:
         """Drop the path and go idle."""
         self._path.reset()
+        self._unanchored = None
 
     @property
     def state(self) -> PathState:
@@ -206,6 +231,8 @@ class Guidance:
         """
         if self._path.state is PathState.IDLE:
             return None
+        if self._unanchored is not None:
+            self._anchor(position)
         progress = self._path.update(position)
         cmd = self._law(position, progress.wp_from, progress.wp_to, velocity, attitude)
         q = cmd.quaternion

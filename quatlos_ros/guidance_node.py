@@ -14,9 +14,11 @@ parameters, QoS, message conversion (through :mod:`quatlos_ros.conversions`), cl
 logging, diagnostics and markers.
 
 Output is withheld (no ``desired_attitude``) while idle (no path), while paused through
-``guidance/enable`` and while odometry is stale (none valid for ``odom_timeout`` s of node
-time, so ``use_sim_time`` works). Diagnostics (``/diagnostics``, 1 Hz wall clock and on
-every state change) report the state, the active segment (0-based) and the counters.
+``guidance/enable`` and while odometry is stale: none valid for ``odom_timeout`` s of node
+time (so ``use_sim_time`` works), or a node clock that has not moved for ``odom_timeout``
+s of wall time since the last odometry (the simulator and its ``/clock`` are gone).
+Diagnostics (``/diagnostics``, 1 Hz wall clock and on every state change) report the
+state, the active segment (0-based) and the counters.
 """
 
 import math
@@ -166,6 +168,7 @@ class GuidanceNode(Node):
         self._stale = False
         self._last_stamp_ns = -1           # newest accepted odometry stamp
         self._last_odom_clock_ns = self.get_clock().now().nanoseconds
+        self._last_odom_wall_ns = time.monotonic_ns()
         self._valid_odometry = 0           # count of accepted odometry messages
         self._seen_odometry = 0            # that count at the last stale check
         self._last_position: Optional[Sequence[float]] = None
@@ -206,8 +209,10 @@ class GuidanceNode(Node):
         self.create_subscription(Path, topics.WAYPOINTS, self._on_path, params.qos_waypoints())
         self.create_service(Trigger, topics.RESET, self._on_reset)
         self.create_service(SetBool, topics.ENABLE, self._on_enable)
-        self.create_timer(STALE_CHECK_PERIOD, self._check_stale)
+        # Both timers run on the steady clock: with use_sim_time a dead simulator takes
+        # /clock with it, and a node-clock timer would never fire to notice.
         self._wall_clock = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(STALE_CHECK_PERIOD, self._check_stale, clock=self._wall_clock)
         self.create_timer(1.0, self._on_diagnostics_timer, clock=self._wall_clock)
 
         self._publish_diagnostics()
@@ -421,16 +426,23 @@ class GuidanceNode(Node):
         # odometry callback never reads the clock.
         try:
             now_ns = self.get_clock().now().nanoseconds
+            wall_ns = time.monotonic_ns()
             if self._valid_odometry != self._seen_odometry:
                 self._seen_odometry = self._valid_odometry
                 self._last_odom_clock_ns = now_ns
+                self._last_odom_wall_ns = wall_ns
                 return
             age_ns = now_ns - self._last_odom_clock_ns
             if age_ns < 0:       # the clock jumped back (sim restart, bag loop)
                 self._last_odom_clock_ns = now_ns
                 self._last_stamp_ns = -1
                 return
-            if not self._stale and age_ns > self._odom_timeout_ns:
+            # Odometry is stale when it is older than odom_timeout on the node clock, or
+            # when the node clock itself has not moved since the last odometry for
+            # odom_timeout of wall time (use_sim_time and /clock gone with its simulator).
+            clock_frozen = (now_ns == self._last_odom_clock_ns
+                            and wall_ns - self._last_odom_wall_ns > self._odom_timeout_ns)
+            if not self._stale and (age_ns > self._odom_timeout_ns or clock_frozen):
                 self._stale = True
                 # A publisher that restarted its clock must be able to come back.
                 self._last_stamp_ns = -1

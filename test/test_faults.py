@@ -162,18 +162,7 @@ def _wait_complete(observer, procs, timeout):
     assert ok, f'mission not completed: {observer.last()}\n{procs.logs()}'
 
 
-SIM_TIME_STALE_REASON = (
-    'guidance_node: the stale check is a node-clock timer and the odometry age is measured '
-    'on the node clock; with use_sim_time the dead simulator takes /clock with it, the node '
-    'clock stops, the timer never fires and "odometry stale" is never reported; proposed: '
-    'run _check_stale on the steady clock and also treat odom_timeout of wall time without '
-    'odometry as stale')
-
-
-@pytest.mark.parametrize('sim_time', [
-    False,
-    pytest.param(True, marks=pytest.mark.xfail(strict=True, reason=SIM_TIME_STALE_REASON))],
-    ids=['wall_clock', 'use_sim_time'])
+@pytest.mark.parametrize('sim_time', [False, True], ids=['wall_clock', 'use_sim_time'])
 def test_simulator_killed_and_restarted_mid_mission(procs, observer, sim_time):
     """Kill -9 the simulator: stale reported, commands stop; a restart resumes them."""
     sim, guid, sim_params, _ = _start_mission(procs, observer, L_PATH, sim_time)
@@ -317,15 +306,6 @@ def test_guidance_killed_and_restarted_resumes_on_the_projected_segment(procs, o
     assert math.isfinite(t_first)
 
 
-PATH_BEFORE_ODOMETRY_REASON = (
-    'guidance_node._handle_path calls Guidance.set_path(waypoints, self._last_position) '
-    'with position None when no odometry has arrived yet (a restarted node given the path '
-    'at once), so projection cannot run and the path starts on segment 0; proposed: keep '
-    'the path "unanchored" and, on the first accepted odometry, select the segment by '
-    'projection (Guidance.set_path(waypoints, position) again) before stepping')
-
-
-@pytest.mark.xfail(strict=True, reason=PATH_BEFORE_ODOMETRY_REASON)
 def test_path_given_before_any_odometry_starts_on_the_projected_segment():
     """A restarted node that gets the path before odometry still resumes on leg 2."""
     overrides = [Parameter(k, value=v) for k, v in GUIDANCE_PARAMS.items()]

@@ -132,3 +132,35 @@ def test_reset_goes_idle():
     g.set_path(PATH)
     g.reset()
     assert g.state is PathState.IDLE and g.step((0.0, 0.0, 0.0)) is None
+
+
+U_PATH = [[0.0, 0.0, 5.0], [60.0, 0.0, 5.0], [60.0, 40.0, 5.0], [0.0, 40.0, 5.0]]
+
+
+def test_path_given_before_any_position_is_anchored_by_projection_on_first_step():
+    """A restarted guidance gets the path before odometry: it resumes where the vehicle is."""
+    g = Guidance()
+    g.set_path(U_PATH)                         # no position known yet
+    assert g.progress.segment == 0
+    out = g.step((30.0, 41.0, 5.0))            # halfway along the third leg
+    assert out.segment == 2
+    ref = los.coupled((30.0, 41.0, 5.0), U_PATH[2], U_PATH[3], 8.0, 8.0)
+    assert out.quaternion == pytest.approx(ref.quaternion, abs=1e-15)
+
+
+def test_path_given_before_any_position_is_anchored_by_prepending_when_asked():
+    g = Guidance(GuidanceConfig(start_from_current_position=True,
+                                select_segment_by_projection=False))
+    g.set_path(U_PATH)
+    out = g.step((-20.0, -20.0, 0.0))
+    assert out.wp_from == pytest.approx((-20.0, -20.0, 0.0))
+    assert out.wp_to == pytest.approx(tuple(U_PATH[0]))
+    assert len(g.waypoints) == len(U_PATH) + 1
+
+
+def test_anchoring_happens_once_only():
+    g = Guidance()
+    g.set_path(U_PATH)
+    g.step((30.0, 41.0, 5.0))
+    # Later steps follow the switching rules; no new projection jumps back to leg 0.
+    assert g.step((1.0, 0.5, 5.0)).segment == 2

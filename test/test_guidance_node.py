@@ -389,8 +389,7 @@ def test_publisher_restarting_its_clock_is_accepted_after_the_timeout(make_harne
     assert h.send_odom(1.0) is not None            # earlier stamp after a gap: a restart
 
 
-def test_staleness_follows_sim_time_not_wall_time(make_harness):
-    h = make_harness(overrides=[('use_sim_time', True), ('odom_timeout', 0.5)])
+def _sim_clock(h):
     clock_pub = h.client.create_publisher(Clock, '/clock', 10)
     h.spin_until(lambda: clock_pub.get_subscription_count() >= 1, what='/clock discovery')
 
@@ -398,15 +397,41 @@ def test_staleness_follows_sim_time_not_wall_time(make_harness):
         clock_pub.publish(Clock(clock=conv.seconds_to_stamp(t)))
         h.spin_until(lambda: h.node.get_clock().now().nanoseconds == int(t * 1e9),
                      what=f'sim time {t}')
+    return set_clock
+
+
+def test_staleness_follows_sim_time_not_wall_time(make_harness):
+    h = make_harness(overrides=[('use_sim_time', True), ('odom_timeout', 0.5)])
+    set_clock = _sim_clock(h)
     set_clock(10.0)
     h.send_path(PATH_A)
     h.send_odom(10.0)
-    set_clock(10.1)
-    h.spin_for(1.0)                           # wall time passes, sim time does not
+    # A slow simulation (real-time factor 0.25): 1 s of wall time is only 0.25 s of sim
+    # time, so odometry is not yet older than odom_timeout.
+    for k in range(1, 11):
+        set_clock(10.0 + 0.025 * k)
+        h.spin_for(0.1)
     assert h.node.state == 'following'
-    set_clock(11.0)                           # 0.9 s of sim time without odometry
+    set_clock(11.0)                           # 1.0 s of sim time without odometry
     h.spin_until(lambda: h.node.state == 'odometry stale', what='stale on sim time')
     assert h.send_odom(11.0) is not None
+    assert h.node.state == 'following'
+
+
+def test_frozen_sim_clock_without_odometry_is_stale_after_odom_timeout_of_wall_time(
+        make_harness):
+    """The simulator died and took /clock with it: the node clock stops, odometry too."""
+    h = make_harness(overrides=[('use_sim_time', True), ('odom_timeout', 0.5)])
+    set_clock = _sim_clock(h)
+    set_clock(10.0)
+    h.send_path(PATH_A)
+    h.send_odom(10.0)
+    t0 = time.monotonic()
+    h.spin_until(lambda: h.node.state == 'odometry stale', timeout=5.0,
+                 what='stale with a frozen clock')
+    assert 0.4 < time.monotonic() - t0 < 2.0
+    set_clock(10.1)                           # the simulator is back
+    assert h.send_odom(10.1) is not None
     assert h.node.state == 'following'
 
 
