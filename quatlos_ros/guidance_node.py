@@ -357,10 +357,6 @@ class GuidanceNode(Node):
         except ValueError as exc:
             self._reject_path(f'wrong frame: {exc}')
             return
-        if (np.isfinite(waypoints) & (np.abs(waypoints) > conversions.MAX_COORDINATE)).any():
-            self._reject_path(f'out_of_range: a waypoint coordinate is beyond the '
-                              f'plausible {conversions.MAX_COORDINATE:g} m')
-            return
         world = self._world_frame
         if world and frame != world:
             shown = frame or '(empty)'

@@ -26,6 +26,8 @@ Vector3 = Tuple[float, float, float]
 DEFAULT_MIN_SPEED = 0.05
 """Below this speed (m/s) sideslip and angle of attack are taken as zero (MATH.md §4)."""
 
+_INF = math.inf
+
 
 class LOSCommand(NamedTuple):
     """
@@ -84,6 +86,11 @@ class LOSCommand(NamedTuple):
         """Elevation pi_v of the segment (rad, positive climbing, MATH.md §2)."""
         dx, dy, dz = self.path_direction
         return math.atan2(-dz, math.hypot(dx, dy))
+
+
+# Builds a LOSCommand from a complete tuple of its fields without the NamedTuple's
+# Python-level __new__ (a third of the cost of a call to coupled() otherwise).
+_new_command = tuple.__new__
 
 
 # ---------------------------------------------------------------------------------------
@@ -307,15 +314,51 @@ def coupled(position: Sequence[float], wp_from: Sequence[float], wp_to: Sequence
         The command; ``los_point`` lies on the path line Delta_h beyond the projection.
 
     """
-    delta_h = _check_lookahead('lookahead_h', lookahead_h)
-    delta_v = _check_lookahead('lookahead_v', lookahead_v)
-    c_h, s_h, c_v, s_v = _segment_angles(wp_from, wp_to, attitude)
-    x_e, y_e, z_e = _track_errors(position, wp_from, c_h, s_h, c_v, s_v)
+    # The per-message hot path: helpers inlined and globals bound to locals, with exactly
+    # the operations (and rounding) of the helpers they replace (bench/bench_law.py).
+    sqrt = math.sqrt
+    delta_h = float(lookahead_h)
+    if not 0.0 < delta_h < _INF:
+        _check_lookahead('lookahead_h', delta_h)
+    delta_v = float(lookahead_v)
+    if not 0.0 < delta_v < _INF:
+        _check_lookahead('lookahead_v', delta_v)
+    # Segment angles, trig-free (§2; _segment_angles).
+    ax = float(wp_from[0])
+    ay = float(wp_from[1])
+    az = float(wp_from[2])
+    dx = float(wp_to[0]) - ax
+    dy = float(wp_to[1]) - ay
+    dz = float(wp_to[2]) - az
+    l_h = sqrt(dx * dx + dy * dy)
+    length = sqrt(l_h * l_h + dz * dz)
+    if not length > 0.0:
+        _segment_angles(wp_from, wp_to, attitude)       # raises the ValueError
+    if l_h > 0.0:
+        c_h = dx / l_h
+        s_h = dy / l_h
+    elif attitude is not None:
+        c_h, s_h = quat.yaw_cos_sin(attitude)
+    else:
+        c_h = 1.0
+        s_h = 0.0
+    c_v = l_h / length
+    s_v = -dz / length
+    # Track errors (§2; _track_errors).
+    rx = float(position[0]) - ax
+    ry = float(position[1]) - ay
+    rz = float(position[2]) - az
+    a = c_h * rx + s_h * ry
+    x_e = c_v * a - s_v * rz
+    y_e = -s_h * rx + c_h * ry
+    z_e = s_v * a + c_v * rz
     # Lookahead angles from their triangles (§5.1).
-    d_h = math.sqrt(delta_h * delta_h + y_e * y_e)
-    c_phi, s_phi = delta_h / d_h, -y_e / d_h
-    d_v = math.sqrt(delta_v * delta_v + z_e * z_e)
-    c_t, s_t = delta_v / d_v, z_e / d_v
+    d_h = sqrt(delta_h * delta_h + y_e * y_e)
+    c_phi = delta_h / d_h
+    s_phi = -y_e / d_h
+    d_v = sqrt(delta_v * delta_v + z_e * z_e)
+    c_t = delta_v / d_v
+    s_t = z_e / d_v
     # psi_d = pi_h + phi - beta and theta_d = pi_v + vartheta + alpha (§5.2).
     c_psi = c_h * c_phi - s_h * s_phi
     s_psi = s_h * c_phi + c_h * s_phi
@@ -323,20 +366,73 @@ def coupled(position: Sequence[float], wp_from: Sequence[float], wp_to: Sequence
     s_th = s_v * c_t + c_v * s_t
     beta = alpha = 0.0
     if velocity is not None:
-        u, v, w = float(velocity[0]), float(velocity[1]), float(velocity[2])
+        u = float(velocity[0])
+        v = float(velocity[1])
+        w = float(velocity[2])
         if compensate_sideslip:
-            c_p, s_p = _pitch_of(attitude)
-            c_b, s_b = _direction_cos_sin(u * c_p + w * s_p, v, min_speed)
+            if attitude is None:                         # _pitch_of: level
+                c_p = 1.0
+                s_p = 0.0
+            else:                                        # quat.pitch_cos_sin
+                qw, qx, qy, qz = attitude
+                s_p = 2.0 * (qw * qy - qx * qz)
+                if s_p > 1.0:
+                    s_p = 1.0
+                elif s_p < -1.0:
+                    s_p = -1.0
+                c_p = sqrt(1.0 - s_p * s_p)
+            hx = u * c_p + w * s_p                       # _direction_cos_sin
+            speed = sqrt(hx * hx + v * v)
+            if speed < min_speed or speed == 0.0:
+                c_b = 1.0
+                s_b = 0.0
+            else:
+                c_b = hx / speed
+                s_b = v / speed
             c_psi, s_psi = c_psi * c_b + s_psi * s_b, s_psi * c_b - c_psi * s_b
             beta = math.atan2(s_b, c_b)
         if compensate_angle_of_attack:
-            c_al, s_al = _direction_cos_sin(u, w, min_speed)
+            speed = sqrt(u * u + w * w)                  # _direction_cos_sin
+            if speed < min_speed or speed == 0.0:
+                c_al = 1.0
+                s_al = 0.0
+            else:
+                c_al = u / speed
+                s_al = w / speed
             c_th, s_th = c_th * c_al - s_th * s_al, s_th * c_al + c_th * s_al
             alpha = math.atan2(s_al, c_al)
-    q = quat.from_cos_sin(c_psi, s_psi, c_th, s_th)
-    direction = (c_v * c_h, c_v * s_h, -s_v)
-    return LOSCommand(q, x_e, y_e, z_e, _los_point(wp_from, x_e + delta_h, direction),
-                      direction, beta, alpha)
+    # q = q_z(psi_d) ⊗ q_y(theta_d) from half angles (§5.3–5.4; quat.from_cos_sin).
+    if c_psi >= 0.0:
+        hcp = sqrt(0.5 * (1.0 + c_psi))
+        hsp = s_psi / (2.0 * hcp)
+    else:
+        hsp = sqrt(0.5 * (1.0 - c_psi))
+        if s_psi < 0.0:
+            hsp = -hsp
+        hcp = s_psi / (2.0 * hsp)
+    if c_th >= 0.0:
+        hct = sqrt(0.5 * (1.0 + c_th))
+        hst = s_th / (2.0 * hct)
+    else:
+        hst = sqrt(0.5 * (1.0 - c_th))
+        if s_th < 0.0:
+            hst = -hst
+        hct = s_th / (2.0 * hst)
+    qw = hcp * hct
+    qx = -hsp * hst
+    qy = hcp * hst
+    qz = hsp * hct
+    n = sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    if qw < 0.0:
+        n = -n
+    t_x = c_v * c_h
+    t_y = c_v * s_h
+    t_z = -s_v
+    dist = x_e + delta_h
+    # tuple.__new__ skips the NamedTuple's Python-level __new__ (same object).
+    return _new_command(LOSCommand, ((qw / n, qx / n, qy / n, qz / n), x_e, y_e, z_e,
+                                     (ax + dist * t_x, ay + dist * t_y, az + dist * t_z),
+                                     (t_x, t_y, t_z), beta, alpha))
 
 
 # ---------------------------------------------------------------------------------------
