@@ -205,7 +205,8 @@ class _Run:
         self.mission = mission
         self.recorder = recorder
         self.topics = topics
-        deep = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+        # Deep queues: the recorder must not lose a burst while it writes the MCAP file.
+        deep = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
         self.waypoint_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                        durability=DurabilityPolicy.VOLATILE)
@@ -604,9 +605,11 @@ def _execute(run: _Run, mission: Dict[str, Any], children: List[subprocess.Popen
             print('\r' + line if tty else line, end='' if tty else '\n', flush=True)
             next_print = now + (0.25 if tty else 2.0)
         run.spin(0.05)
-    # Wait (bounded) for a simulator status from after completion (lockstep timeouts).
-    settle = time.monotonic() + 1.5
-    while (run.sim_values_ns < run.complete_time * 1e9 - 1
+    # Drain (bounded): the completion report can overtake queued odometry, and a
+    # simulator status from after completion carries the final lockstep counts.
+    settle = time.monotonic() + 10.0
+    complete_ns = run.complete_time * 1e9 - 1
+    while ((run.sim_values_ns < complete_ns or run.last_sim_ns < complete_ns)
            and time.monotonic() < settle):
         run.spin(0.05)
     if not args.quiet:

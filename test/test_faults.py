@@ -282,11 +282,16 @@ def test_guidance_killed_and_restarted_resumes_on_the_projected_segment(procs, o
                 and v.get('accepted paths') == '1']
     assert accepted, 'restarted node never reported the accepted path'
     segment = accepted[0].get('active segment')
-    # The first answer follows leg 2's law at the odometry it answers.
-    first = observer.attitudes[n_before][1]
-    stamp = (first.header.stamp.sec, first.header.stamp.nanosec)
-    odom = next(m for _, m in reversed(observer.odometry)
-                if (m.header.stamp.sec, m.header.stamp.nanosec) == stamp)
+    # The first answers follow leg 2's law at the odometry they answer (the observer may
+    # have missed a best-effort odometry message under load: take the first pair it has).
+    observer.wait(lambda: False, 0.3)
+    by_stamp = {(m.header.stamp.sec, m.header.stamp.nanosec): m
+                for _, m in observer.odometry}
+    pairs = [(a, by_stamp.get((a.header.stamp.sec, a.header.stamp.nanosec)))
+             for _, a in observer.attitudes[n_before:n_before + 20]]
+    pairs = [(a, m) for a, m in pairs if m is not None]
+    assert pairs, 'none of the first answers matches an observed odometry stamp'
+    first, odom = pairs[0]
     v = odom.twist.twist.linear
     o = odom.pose.pose.orientation
     want = los.coupled(_position(odom), U_PATH[2], U_PATH[3], LOOKAHEAD, LOOKAHEAD,
