@@ -40,21 +40,6 @@ from quatlos_ros.path import PathManager  # noqa: E402
 pytestmark = [pytest.mark.ros, pytest.mark.multiprocess]
 
 
-@pytest.fixture
-def procs():
-    """Yield a ``ros_testing.ProcessSet``; each of its processes is stopped by PID."""
-    group = ros_testing.ProcessSet()
-    try:
-        yield group
-    finally:
-        group.stop_all()
-        for proc in group.procs:
-            try:
-                os.unlink(proc.log_path)
-            except (AttributeError, OSError):
-                pass
-
-
 RESULTS = '/tmp/quatlos_faults.json'
 RTF = 10.0
 ODOM_TIMEOUT = 0.5          # s, node clock

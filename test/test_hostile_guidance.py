@@ -15,7 +15,6 @@ family (paths, odometry); the default sends fewer. Counts go to
 import collections
 import json
 import math
-import os
 import time
 
 import pytest
@@ -35,21 +34,6 @@ from quatlos_ros import guidance_node  # noqa: E402, I100
 from quatlos_ros import los  # noqa: E402
 
 pytestmark = pytest.mark.ros
-
-
-@pytest.fixture
-def procs():
-    """Yield a ``ros_testing.ProcessSet``; each of its processes is stopped by PID."""
-    group = ros_testing.ProcessSet()
-    try:
-        yield group
-    finally:
-        group.stop_all()
-        for proc in group.procs:
-            try:
-                os.unlink(proc.log_path)
-            except (AttributeError, OSError):
-                pass
 
 
 SEED = 20130601

@@ -32,21 +32,6 @@ from quatlos_ros import guidance_node  # noqa: E402, I100
 pytestmark = [pytest.mark.ros, pytest.mark.multiprocess]
 
 
-@pytest.fixture
-def procs():
-    """Yield a ``ros_testing.ProcessSet``; each of its processes is stopped by PID."""
-    group = ros_testing.ProcessSet()
-    try:
-        yield group
-    finally:
-        group.stop_all()
-        for proc in group.procs:
-            try:
-                os.unlink(proc.log_path)
-            except (AttributeError, OSError):
-                pass
-
-
 STORM_SECONDS = hostile.sized(3.0, 30.0)
 STORM_RATE = 10_000.0
 RESULTS = '/tmp/quatlos_load.json'

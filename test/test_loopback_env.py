@@ -22,21 +22,6 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 EXPECTED = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'ROS_STATIC_PEERS': '127.0.0.1'}
 
 
-@pytest.fixture
-def procs():
-    """Yield a ``ros_testing.ProcessSet``; each of its processes is stopped by PID."""
-    group = ros_testing.ProcessSet()
-    try:
-        yield group
-    finally:
-        group.stop_all()
-        for proc in group.procs:
-            try:
-                os.unlink(proc.log_path)
-            except (AttributeError, OSError):
-                pass
-
-
 def _proc_environ(pid: int, timeout: float = 5.0) -> dict:
     """Return a process's environment; poll (bounded): it reads empty during an exec."""
     deadline = time.monotonic() + timeout

@@ -30,7 +30,6 @@ from rclpy.serialization import deserialize_message  # noqa: E402
 
 from quatlos_ros import conversions  # noqa: E402, I100
 import ros_testing  # noqa: E402, I100
-from ros_testing import procs  # noqa: E402,F401 - the fixture
 from ros_testing import publish_once, read_log, readme_path_message  # noqa: E402
 from ros_testing import readme_waypoints, wait_for  # noqa: E402
 

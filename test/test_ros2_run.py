@@ -21,7 +21,6 @@ pytest.importorskip('colcon_core', reason='colcon is not installed in this envir
 
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402, I100 (after importorskip)
 
-from ros_testing import procs  # noqa: E402, F401, I100 - the fixture
 from ros_testing import read_log, ros_env, wait_for_node  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
