@@ -36,7 +36,8 @@ import numpy as np
 __all__ = [
     'MAX_COORDINATE', 'MAX_SPEED', 'OdometryRejected', 'OdometryState', 'make_odometry',
     'make_point_stamped', 'make_quaternion_stamped', 'make_vector3_stamped',
-    'msg_to_quaternion', 'odometry_to_state', 'path_to_waypoints', 'quaternion_to_msg',
+    'msg_to_quaternion', 'nanoseconds_to_stamp', 'odometry_to_state', 'path_to_waypoints',
+    'quaternion_to_msg',
     'read_odometry', 'seconds_to_stamp', 'set_point', 'set_quaternion', 'set_vector3',
     'stamp_to_nanoseconds', 'stamp_to_seconds', 'validate_odometry', 'waypoints_to_path',
 ]
@@ -63,6 +64,12 @@ def stamp_to_seconds(stamp: Time) -> float:
 def stamp_to_nanoseconds(stamp: Time) -> int:
     """Convert a ``builtin_interfaces/Time`` to integer nanoseconds (exact, for ordering)."""
     return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def nanoseconds_to_stamp(t_ns: int) -> Time:
+    """Convert integer nanoseconds to a ``builtin_interfaces/Time`` (exact)."""
+    sec, nanosec = divmod(int(t_ns), 1_000_000_000)
+    return Time(sec=int(sec), nanosec=int(nanosec))
 
 
 def seconds_to_stamp(t: float) -> Time:

@@ -35,11 +35,8 @@ from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path
 import numpy as np
-import rclpy
 from rclpy.clock import Clock
 from rclpy.clock import ClockType
-from rclpy.executors import ExternalShutdownException
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import ColorRGBA
 from std_srvs.srv import SetBool
@@ -49,6 +46,7 @@ from visualization_msgs.msg import MarkerArray
 
 from . import conversions
 from . import params
+from . import runtime
 from . import topics
 from .guidance import END_BEHAVIORS
 from .guidance import Guidance
@@ -587,29 +585,7 @@ class GuidanceNode(Node):
 
 def main(args: Optional[List[str]] = None) -> int:
     """Run the guidance node until Ctrl-C / SIGTERM; return the process exit code."""
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        # The executor first: a signal while the node starts then leaves nothing half-built.
-        executor = SingleThreadedExecutor()
-        node = GuidanceNode()
-        executor.add_node(node)
-        executor.spin()
-    except params.ParameterError as exc:
-        rclpy.logging.get_logger(topics.GUIDANCE_NODE).error(
-            f'invalid parameters, not starting: {exc}')
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:  # a signal during start-up invalidates the context mid-way
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return runtime.run_node(GuidanceNode, topics.GUIDANCE_NODE, args)
 
 
 if __name__ == '__main__':

@@ -64,10 +64,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, QuaternionStamped
 from nav_msgs.msg import Odometry, Path
 import numpy as np
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -76,6 +73,7 @@ from std_srvs.srv import Trigger
 
 from . import conversions
 from . import params as rosparams
+from . import runtime
 from . import topics
 from .params import ParameterSpec
 
@@ -305,7 +303,7 @@ class SimulatorNode(Node):
         p = self._p
         sim = self._sim
         nu = np.asarray(sim.nu, dtype=float)   # (u, v, w, q, r)
-        stamp = _stamp(self.sim_time_ns)
+        stamp = conversions.nanoseconds_to_stamp(self.sim_time_ns)
         return conversions.make_odometry(
             stamp, p['world_frame'], p['body_frame'],
             np.asarray(sim.position, dtype=float).tolist(),
@@ -316,7 +314,7 @@ class SimulatorNode(Node):
         """Publish /clock then odometry for the current simulation time."""
         t_ns = self.sim_time_ns
         if self._clock_pub is not None:
-            self._clock_pub.publish(ClockMsg(clock=_stamp(t_ns)))
+            self._clock_pub.publish(ClockMsg(clock=conversions.nanoseconds_to_stamp(t_ns)))
         self._odom_pub.publish(self._odometry())
         self._counters['odometry'] += 1
         if self._lockstep:
@@ -329,7 +327,7 @@ class SimulatorNode(Node):
         period_ns = int(round(float(self._p['trajectory_period']) * 1e9))
         self._next_trail_ns = self.sim_time_ns + period_ns
         pose = PoseStamped()
-        pose.header.stamp = _stamp(self.sim_time_ns)
+        pose.header.stamp = conversions.nanoseconds_to_stamp(self.sim_time_ns)
         pose.header.frame_id = self._p['world_frame']
         conversions.set_point(pose.pose.position, np.asarray(self._sim.position).tolist())
         conversions.set_quaternion(pose.pose.orientation,
@@ -357,7 +355,7 @@ class SimulatorNode(Node):
         if self._trail_changed:
             self._trail_changed = False
             msg = Path()
-            msg.header.stamp = _stamp(self.sim_time_ns)
+            msg.header.stamp = conversions.nanoseconds_to_stamp(self.sim_time_ns)
             msg.header.frame_id = self._p['world_frame']
             msg.poses = list(self._trail)
             self._trail_pub.publish(msg)
@@ -395,7 +393,7 @@ class SimulatorNode(Node):
         }
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray()
-        msg.header.stamp = _stamp(self.sim_time_ns)
+        msg.header.stamp = conversions.nanoseconds_to_stamp(self.sim_time_ns)
         msg.status = [status]
         self._diag_pub.publish(msg)
 
@@ -557,39 +555,9 @@ def gains_from_parameters(values: Dict[str, Any]) -> Any:
     return AutopilotGains(**kwargs)
 
 
-def _stamp(t_ns: int) -> Any:
-    from builtin_interfaces.msg import Time
-    sec, nanosec = divmod(int(t_ns), 1_000_000_000)
-    return Time(sec=int(sec), nanosec=int(nanosec))
-
-
 def main(args: Optional[List[str]] = None) -> int:
     """Run the simulator node until Ctrl-C / SIGTERM; exit 2 on invalid parameters."""
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        # The executor exists before the node publishes anything, so a Ctrl-C that
-        # arrives as soon as odometry appears finds a complete process to shut down.
-        executor = SingleThreadedExecutor()
-        node = SimulatorNode()
-        executor.add_node(node)
-        executor.spin()
-    except rosparams.ParameterError as exc:
-        get_logger(topics.SIMULATOR_NODE).error(
-            f'invalid parameters: {exc}')
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:  # noqa: B902
-        if rclpy.ok():
-            raise
-        # Ctrl-C / SIGTERM arrived while the node was starting: a clean exit too.
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return runtime.run_node(SimulatorNode, topics.SIMULATOR_NODE, args)
 
 
 if __name__ == '__main__':

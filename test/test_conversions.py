@@ -249,3 +249,11 @@ def test_stamped_builders_copy_stamp_frame_and_values():
     assert (q.quaternion.w, q.quaternion.x) == (0.0, 1.0)
     assert (v.vector.x, v.vector.y, v.vector.z) == (1.0, -2.0, 3.0)
     assert (p.point.x, p.point.y, p.point.z) == (4.0, 5.5, 6.0)
+
+
+@pytest.mark.parametrize('t_ns', [0, 1, 999_999_999, 1_000_000_000, 164_900_000_000,
+                                  2**40 + 7])
+def test_nanoseconds_to_stamp_is_exact_and_inverts_stamp_to_nanoseconds(t_ns):
+    stamp = conv.nanoseconds_to_stamp(t_ns)
+    assert 0 <= stamp.nanosec < 1_000_000_000
+    assert conv.stamp_to_nanoseconds(stamp) == t_ns
