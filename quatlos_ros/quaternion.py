@@ -116,7 +116,10 @@ def from_yaw_pitch(psi: float, theta: float) -> Quaternion:
     """
     cp, sp = math.cos(0.5 * psi), math.sin(0.5 * psi)
     ct, st = math.cos(0.5 * theta), math.sin(0.5 * theta)
-    return canonical((cp * ct, -sp * st, cp * st, sp * ct))
+    w, x, y, z = cp * ct, -sp * st, cp * st, sp * ct
+    if w < 0.0:                       # canonical(), inlined (once per physics step)
+        return (-w, -x, -y, -z)
+    return (w, x, y, z)
 
 
 def yaw(q: Sequence[float]) -> float:

@@ -1,0 +1,109 @@
+"""
+Run every quatlos_ros benchmark (``make bench``), print the tables and a summary.
+
+Each benchmark runs in its own process (a crash or hang of one does not take the others
+down; each gets a clean rclpy and DDS state), prints its table and writes
+``bench/results/<name>.json``. Then the targets of all of them are listed, MET or MISSED.
+Every process started here, and every process they start, has DDS on loopback.
+
+    python bench/run_all.py            # full sizes (about 6–10 min on 2 cores)
+    python bench/run_all.py --quick    # tiny sizes (the smoke test), well under a minute
+    python bench/run_all.py --only law,batch
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from typing import List, Optional, Sequence
+
+import common
+
+# name -> (script, accepts --source, timeout s at full size)
+BENCHMARKS = {
+    'law': ('bench_law.py', False, 300),
+    'batch': ('bench_batch.py', False, 300),
+    'node': ('bench_node.py', True, 480),
+    'sim': ('bench_sim.py', True, 480),
+    'scaling': ('bench_scaling.py', True, 480),
+}
+
+
+def run_one(name: str, quick: bool, results_dir: str, source: bool) -> int:
+    """Run benchmark ``name`` in a child process; return its exit code (124 on timeout)."""
+    script, takes_source, timeout = BENCHMARKS[name]
+    argv = [sys.executable, os.path.join(common.BENCH_DIR, script), '--results', results_dir]
+    if quick:
+        argv.append('--quick')
+        timeout = 120
+    if source and takes_source:
+        argv.append('--source')
+    env = dict(common.loopback_env())
+    proc = subprocess.Popen(argv, cwd=common.REPO_DIR, env=env, start_new_session=True)
+    try:
+        return proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        print(f'\n{name}: timed out after {timeout} s', flush=True)
+        os.killpg(proc.pid, 9)
+        proc.wait()
+        return 124
+    except KeyboardInterrupt:
+        os.killpg(proc.pid, 9)
+        proc.wait()
+        raise
+
+
+def summarise(names: Sequence[str], results_dir: str, codes: dict) -> List[dict]:
+    """Print every target of the benchmarks that wrote a result; return them."""
+    all_targets = []
+    print('\n' + '=' * 78)
+    print('Summary of targets (ratios are against baselines measured in the same run)')
+    for name in names:
+        path = os.path.join(results_dir, f'{name}.json')
+        if codes.get(name) != 0 or not os.path.exists(path):
+            print(f'  [FAILED] {name}: exit code {codes.get(name)}, no result')
+            continue
+        with open(path, encoding='utf-8') as f:
+            doc = json.load(f)
+        common.print_targets(doc.get('targets', []))
+        all_targets += doc.get('targets', [])
+    met = sum(1 for t in all_targets if t['met'])
+    print(f'{met} of {len(all_targets)} targets met; results in {results_dir}')
+    return all_targets
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Run the benchmarks; exit 1 if any of them failed to run (not for a missed target)."""
+    parser = argparse.ArgumentParser(description='Run the quatlos_ros benchmarks.')
+    parser.add_argument('--quick', action='store_true', help='tiny sizes (smoke test)')
+    parser.add_argument('--only', default='', help='comma-separated subset: '
+                        + ','.join(BENCHMARKS))
+    parser.add_argument('--source', action='store_true',
+                        help='run the nodes from the source tree, not the console scripts')
+    parser.add_argument('--results', default=common.RESULTS_DIR, help='folder for the JSON')
+    args = parser.parse_args(argv)
+    names = [n.strip() for n in args.only.split(',') if n.strip()] or list(BENCHMARKS)
+    unknown = [n for n in names if n not in BENCHMARKS]
+    if unknown:
+        parser.error(f'unknown benchmark(s): {", ".join(unknown)}')
+    os.makedirs(args.results, exist_ok=True)
+    machine = common.machine_info()
+    print(f'quatlos_ros benchmarks on {machine["cpu_model"]}, {machine["cores"]} cores, '
+          f'Python {machine["python"]}, numpy {machine["numpy"]}, rclpy {machine["rclpy"]}; '
+          f'DDS on loopback ({machine["ros_automatic_discovery_range"]}, '
+          f'peers {machine["ros_static_peers"]})', flush=True)
+    codes = {}
+    t0 = time.monotonic()
+    for name in names:
+        t = time.monotonic()
+        codes[name] = run_one(name, args.quick, args.results, args.source)
+        print(f'  ({name}: {time.monotonic() - t:.0f} s)', flush=True)
+    summarise(names, args.results, codes)
+    print(f'total {time.monotonic() - t0:.0f} s')
+    return 0 if all(code == 0 for code in codes.values()) else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
