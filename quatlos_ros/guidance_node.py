@@ -160,6 +160,8 @@ class GuidanceNode(Node):
             raise
         logger = self.get_logger()
         self._logger = logger
+        self._limited = runtime.LogLimiter(logger, LOG_THROTTLE)
+        self._last_odometry_rejection = ''
 
         # State.
         self._enabled = True
@@ -252,12 +254,12 @@ class GuidanceNode(Node):
             self._handle_odometry(msg)
         except Exception as exc:  # a message must never kill the node
             self._callback_errors += 1
-            self._logger.error(f'unexpected error on odometry: {exc!r}',
-                               throttle_duration_sec=LOG_THROTTLE)
+            self._limited.error('error:odometry', f'unexpected error on odometry: {exc!r}')
 
-    def _reject_odometry(self, reason: str) -> None:
+    def _reject_odometry(self, reason: str, key: str = 'odometry:invalid') -> None:
         self._rejected_odometry += 1
-        self._logger.warning(f'rejected odometry: {reason}', throttle_duration_sec=LOG_THROTTLE)
+        self._last_odometry_rejection = reason
+        self._limited.warning(key, f'rejected odometry: {reason}')
 
     def _handle_odometry(self, msg: Odometry) -> None:
         # The latency-critical path: read once, check, step, publish desired_attitude first.
@@ -270,14 +272,15 @@ class GuidanceNode(Node):
         frame = header.frame_id
         world = self._world_frame
         if world and frame != world:
-            self._reject_odometry(f"frame '{frame}' is not the world frame '{world}'")
+            self._reject_odometry(f"frame '{frame}' is not the world frame '{world}'",
+                                  'odometry:frame')
             return
         stamp = header.stamp
         stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         if stamp_ns < self._last_stamp_ns:
             self._out_of_order_odometry += 1
-            self._logger.warning('dropped odometry older than the last accepted one',
-                                 throttle_duration_sec=LOG_THROTTLE)
+            self._limited.warning('odometry:out_of_order',
+                                  'dropped odometry older than the last accepted one')
             return
         self._last_stamp_ns = stamp_ns
         self._valid_odometry += 1          # the stale timer notices (no clock read here)
@@ -335,8 +338,7 @@ class GuidanceNode(Node):
             self._handle_path(msg)
         except Exception as exc:  # a message must never kill the node
             self._callback_errors += 1
-            self._logger.error(f'unexpected error on waypoints: {exc!r}',
-                               throttle_duration_sec=LOG_THROTTLE)
+            self._limited.error('error:waypoints', f'unexpected error on waypoints: {exc!r}')
 
     def _reject_path(self, reason: str) -> None:
         self._rejected_paths += 1
@@ -344,9 +346,9 @@ class GuidanceNode(Node):
         self._last_rejection_wall = time.monotonic()
         # Rate-limited (a flood of bad paths must not flood the log); every reason is in
         # the diagnostics, published at once.
-        self._logger.warning(f'rejected path: {reason}; keeping the current path '
-                             f'({self._rejected_paths} rejected so far)',
-                             throttle_duration_sec=LOG_THROTTLE)
+        self._limited.warning('path:' + reason.split(':', 1)[0],
+                              f'rejected path: {reason}; keeping the current path '
+                              f'({self._rejected_paths} rejected so far)')
         self._publish_diagnostics()
 
     def _handle_path(self, msg: Path) -> None:
@@ -449,8 +451,7 @@ class GuidanceNode(Node):
                 self._publish_diagnostics()
         except Exception as exc:  # never let a timer kill the node
             self._callback_errors += 1
-            self._logger.error(f'unexpected error in the stale check: {exc!r}',
-                               throttle_duration_sec=LOG_THROTTLE)
+            self._limited.error('error:stale', f'unexpected error in the stale check: {exc!r}')
 
     # ------------------------------------------------------------ diagnostics
 
@@ -473,8 +474,8 @@ class GuidanceNode(Node):
             self._publish_path_markers()   # late-joining viewers get the path too
         except Exception as exc:  # never let a timer kill the node
             self._callback_errors += 1
-            self._logger.error(f'unexpected error publishing diagnostics: {exc!r}',
-                               throttle_duration_sec=LOG_THROTTLE)
+            self._limited.error('error:diagnostics',
+                                f'unexpected error publishing diagnostics: {exc!r}')
 
     def diagnostic_status(self) -> DiagnosticStatus:
         """Build the current ``DiagnosticStatus`` (name 'quatlos_ros: guidance')."""
@@ -502,6 +503,7 @@ class GuidanceNode(Node):
             'accepted paths': str(self._accepted_paths),
             'rejected paths': str(self._rejected_paths),
             'rejected odometry': str(self._rejected_odometry),
+            'last odometry rejection reason': self._last_odometry_rejection,
             'out-of-order odometry': str(self._out_of_order_odometry),
             'callback errors': str(self._callback_errors),
             'last parameter refusal': self._params.last_refusal,

@@ -196,6 +196,7 @@ class SimulatorNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._counters = collections.Counter()
         self._last_reject = ''
+        self._limited = runtime.LogLimiter(self.get_logger(), THROTTLE_S)
         self._p: Dict[str, Any] = {}
         self._params = rosparams.ValidatedParameters(
             self, parameter_specs(), validate_parameters, self._apply_parameters)
@@ -344,7 +345,7 @@ class SimulatorNode(Node):
 
     def _callback_error(self, exc: Exception) -> None:
         self._counters['callback_errors'] += 1
-        self.get_logger().error(f'unexpected error: {exc!r}', throttle_duration_sec=THROTTLE_S)
+        self._limited.error('error', f'unexpected error: {exc!r}')
 
     def _slow_tick(self) -> None:
         now = time.monotonic()
@@ -425,10 +426,10 @@ class SimulatorNode(Node):
             self._publish_state()
             return
         self._counters['lockstep_timeouts'] += 1
-        self.get_logger().warning(
+        self._limited.warning(
+            'lockstep_timeout',
             f'lockstep timeout at t={self.sim_time:.3f} s, using last command '
-            f"({self._counters['lockstep_timeouts']} so far)",
-            throttle_duration_sec=THROTTLE_S)
+            f"({self._counters['lockstep_timeouts']} so far)")
         self._advance()
         self._publish_state()
 
@@ -437,9 +438,8 @@ class SimulatorNode(Node):
     def _reject(self, counter: str, reason: str) -> None:
         self._counters[counter] += 1
         self._last_reject = reason
-        self.get_logger().warning(
-            f'{reason}; keeping the last command ({self._counters[counter]} rejected)',
-            throttle_duration_sec=THROTTLE_S)
+        self._limited.warning(
+            counter, f'{reason}; keeping the last command ({self._counters[counter]} rejected)')
 
     def _check_attitude(self, msg: QuaternionStamped) -> Optional[str]:
         frame = msg.header.frame_id
