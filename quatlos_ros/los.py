@@ -14,6 +14,7 @@ Scalar functions work on plain floats (the per-message path); the ``*_batch`` fu
 evaluate many positions at once with numpy.
 """
 
+import functools
 import math
 from typing import NamedTuple, Optional, Sequence, Tuple
 
@@ -27,6 +28,7 @@ DEFAULT_MIN_SPEED = 0.05
 """Below this speed (m/s) sideslip and angle of attack are taken as zero (MATH.md §4)."""
 
 _INF = math.inf
+_NO_ANGLE = (1.0, 0.0)    # (cos, sin) of an angle not compensated
 
 
 class LOSCommand(NamedTuple):
@@ -49,10 +51,11 @@ class LOSCommand(NamedTuple):
     path_direction
         unit tangent of the segment, NED (horizontal part only for the
         horizontal law).
-    sideslip
-        beta, rad, as compensated (0.0 when not compensated).
-    angle_of_attack
-        alpha, rad, as compensated (0.0 when not compensated).
+    sideslip_cos_sin
+        (cos beta, sin beta) as compensated ((1, 0) when not compensated); the law
+        needs only these, the angle itself is the :attr:`sideslip` property.
+    angle_of_attack_cos_sin
+        (cos alpha, sin alpha) as compensated ((1, 0) when not compensated).
 
     """
 
@@ -62,8 +65,20 @@ class LOSCommand(NamedTuple):
     vertical_track_error: float
     los_point: Vector3
     path_direction: Vector3
-    sideslip: float = 0.0
-    angle_of_attack: float = 0.0
+    sideslip_cos_sin: Tuple[float, float] = (1.0, 0.0)
+    angle_of_attack_cos_sin: Tuple[float, float] = (1.0, 0.0)
+
+    @property
+    def sideslip(self) -> float:
+        """Sideslip beta (rad) as compensated, for display (MATH.md §4)."""
+        c, s = self.sideslip_cos_sin
+        return math.atan2(s, c)
+
+    @property
+    def angle_of_attack(self) -> float:
+        """Angle of attack alpha (rad) as compensated, for display (MATH.md §4)."""
+        c, s = self.angle_of_attack_cos_sin
+        return math.atan2(s, c)
 
     @property
     def psi_d(self) -> float:
@@ -208,17 +223,17 @@ def horizontal(position: Sequence[float], wp_from: Sequence[float],
     c_phi, s_phi = delta / d_h, -y_e / d_h
     c_a = c_h * c_phi - s_h * s_phi          # pi_h + phi
     s_a = s_h * c_phi + c_h * s_phi
-    beta = 0.0
+    beta = _NO_ANGLE
     if velocity is not None and compensate:
         c_b, s_b = _direction_cos_sin(float(velocity[0]), float(velocity[1]), min_speed)
         c_a, s_a = c_a * c_b + s_a * s_b, s_a * c_b - c_a * s_b   # minus beta (§5.2)
-        beta = math.atan2(s_b, c_b)
+        beta = (c_b, s_b)
     h_c, h_s = quat.half_angle(c_a, s_a)
     q = quat.normalize((h_c, 0.0, 0.0, h_s))
     direction = (c_h, s_h, 0.0)
     los = _los_point(wp_from, x_e + delta, direction)
     return LOSCommand(q, x_e, y_e, 0.0, (los[0], los[1], float(position[2])),
-                      direction, beta, 0.0)
+                      direction, beta, _NO_ANGLE)
 
 
 def vertical(position: Sequence[float], wp_from: Sequence[float],
@@ -260,15 +275,15 @@ def vertical(position: Sequence[float], wp_from: Sequence[float],
     c_t, s_t = delta / d_v, z_e / d_v
     c_b = c_v * c_t - s_v * s_t              # pi_v + vartheta
     s_b = s_v * c_t + c_v * s_t
-    alpha = 0.0
+    alpha = _NO_ANGLE
     if velocity is not None and compensate:
         c_al, s_al = _direction_cos_sin(float(velocity[0]), float(velocity[2]), min_speed)
         c_b, s_b = c_b * c_al - s_b * s_al, s_b * c_al + c_b * s_al   # plus alpha
-        alpha = math.atan2(s_al, c_al)
+        alpha = (c_al, s_al)
     q = quat.from_cos_sin(c_h, s_h, c_b, s_b)
     direction = (c_v * c_h, c_v * s_h, -s_v)
     return LOSCommand(q, x_e, y_e, z_e, _los_point(wp_from, x_e + delta, direction),
-                      direction, 0.0, alpha)
+                      direction, _NO_ANGLE, alpha)
 
 
 def coupled(position: Sequence[float], wp_from: Sequence[float], wp_to: Sequence[float],
@@ -364,7 +379,7 @@ def coupled(position: Sequence[float], wp_from: Sequence[float], wp_to: Sequence
     s_psi = s_h * c_phi + c_h * s_phi
     c_th = c_v * c_t - s_v * s_t
     s_th = s_v * c_t + c_v * s_t
-    beta = alpha = 0.0
+    beta = alpha = _NO_ANGLE
     if velocity is not None:
         u = float(velocity[0])
         v = float(velocity[1])
@@ -390,7 +405,7 @@ def coupled(position: Sequence[float], wp_from: Sequence[float], wp_to: Sequence
                 c_b = hx / speed
                 s_b = v / speed
             c_psi, s_psi = c_psi * c_b + s_psi * s_b, s_psi * c_b - c_psi * s_b
-            beta = math.atan2(s_b, c_b)
+            beta = (c_b, s_b)
         if compensate_angle_of_attack:
             speed = sqrt(u * u + w * w)                  # _direction_cos_sin
             if speed < min_speed or speed == 0.0:
@@ -400,7 +415,7 @@ def coupled(position: Sequence[float], wp_from: Sequence[float], wp_to: Sequence
                 c_al = u / speed
                 s_al = w / speed
             c_th, s_th = c_th * c_al - s_th * s_al, s_th * c_al + c_th * s_al
-            alpha = math.atan2(s_al, c_al)
+            alpha = (c_al, s_al)
     # q = q_z(psi_d) ⊗ q_y(theta_d) from half angles (§5.3–5.4; quat.from_cos_sin).
     if c_psi >= 0.0:
         hcp = sqrt(0.5 * (1.0 + c_psi))
@@ -526,6 +541,41 @@ class LOSBatch(NamedTuple):
     los_point: np.ndarray             # (N, 3)
 
 
+#: Rows per internal chunk of the batch forms: the temporaries of one chunk stay in the
+#: CPU caches (bench/bench_batch.py: about 1.3x faster and a third of the memory at 1e6).
+BATCH_CHUNK = 65536
+
+
+def _chunked(batch_law):
+    """Evaluate ``batch_law`` in chunks of ``BATCH_CHUNK`` rows; same results (elementwise)."""
+    @functools.wraps(batch_law)
+    def wrapper(positions, *args, **kwargs):
+        p = np.asarray(positions, dtype=float)
+        n = len(p) if p.ndim == 2 else 0
+        if n <= BATCH_CHUNK:
+            return batch_law(p, *args, **kwargs)
+
+        def rows(a, lo, hi):
+            # Per-row arrays (wp_from, wp_to, velocities, attitudes of shape (N, k)) are
+            # sliced; scalars and single segments (3,) are shared by every chunk.
+            if isinstance(a, (list, tuple, np.ndarray)):
+                arr = np.asarray(a, dtype=float)
+                if arr.ndim == 2 and len(arr) == n:
+                    return arr[lo:hi]
+            return a
+        out = None
+        for lo in range(0, n, BATCH_CHUNK):
+            hi = min(lo + BATCH_CHUNK, n)
+            part = batch_law(p[lo:hi], *(rows(a, lo, hi) for a in args),
+                             **{k: rows(v, lo, hi) for k, v in kwargs.items()})
+            if out is None:
+                out = [np.empty((n,) + np.shape(f)[1:]) for f in part]
+            for dst, src in zip(out, part):
+                dst[lo:hi] = src
+        return type(part)(*out) if isinstance(part, LOSBatch) else tuple(out)
+    return wrapper
+
+
 def _as_rows(a, name: str) -> np.ndarray:
     a = np.asarray(a, dtype=float)
     if a.shape[-1] != 3:
@@ -572,6 +622,7 @@ def _batch_direction(x, y, min_speed):
     return np.where(ok, x / safe, 1.0), np.where(ok, y / safe, 0.0)
 
 
+@_chunked
 def coupled_batch(positions, wp_from, wp_to, lookahead_h: float, lookahead_v: float,
                   velocities=None, attitudes=None, *,
                   min_speed: float = DEFAULT_MIN_SPEED,
@@ -611,6 +662,7 @@ def coupled_batch(positions, wp_from, wp_to, lookahead_h: float, lookahead_v: fl
     return LOSBatch(q, x_e, y_e, z_e, los)
 
 
+@_chunked
 def horizontal_batch(positions, wp_from, wp_to, lookahead: float, velocities=None, *,
                      min_speed: float = DEFAULT_MIN_SPEED,
                      compensate: bool = True, attitudes=None) -> LOSBatch:
@@ -647,6 +699,7 @@ def horizontal_batch(positions, wp_from, wp_to, lookahead: float, velocities=Non
     return LOSBatch(q, x_e, y_e, zeros, los)
 
 
+@_chunked
 def vertical_batch(positions, wp_from, wp_to, lookahead: float, velocities=None, *,
                    min_speed: float = DEFAULT_MIN_SPEED,
                    compensate: bool = True, attitudes=None) -> LOSBatch:
@@ -668,6 +721,7 @@ def vertical_batch(positions, wp_from, wp_to, lookahead: float, velocities=None,
     return LOSBatch(q, x_e, y_e, z_e, los)
 
 
+@_chunked
 def euler_coupled_batch(positions, wp_from, wp_to, lookahead_h: float,
                         lookahead_v: float, velocities=None, attitudes=None, *,
                         min_speed: float = DEFAULT_MIN_SPEED,

@@ -21,6 +21,7 @@ import time
 import numpy as np
 import pytest
 from quatlos_ros import los
+from quatlos_ros import quaternion as quat
 from scipy.spatial.transform import Rotation
 
 FULL = os.environ.get('QUATLOS_FULL', '') not in ('', '0')
@@ -370,3 +371,28 @@ def test_zz_oracle_summary(capsys):
             values = ', '.join(f'{k}={v:.3g}' for k, v in sorted(RESULTS[name].items()))
             print(f'  {name}: {values}')
     assert RESULTS, 'no oracle results recorded (run the whole module)'
+
+
+def test_batch_forms_in_chunks_equal_one_pass(monkeypatch):
+    """Chunked evaluation (BATCH_CHUNK rows at a time) gives exactly the one-pass result."""
+    rng = np.random.default_rng(11)
+    n = 2500
+    positions = rng.normal(0.0, 50.0, (n, 3))
+    wp_from = rng.normal(0.0, 50.0, (n, 3))
+    wp_to = wp_from + rng.normal(0.0, 50.0, (n, 3))
+    velocities = rng.normal(0.0, 1.0, (n, 3))
+    attitudes = quat.from_yaw_pitch_batch(rng.uniform(-3, 3, n), rng.uniform(-1.4, 1.4, n))
+    calls = [
+        (los.coupled_batch, (positions, wp_from, wp_to, 7.0, 9.0, velocities, attitudes)),
+        (los.horizontal_batch, (positions, wp_from[0], wp_to[0], 7.0, velocities)),
+        (los.vertical_batch, (positions, wp_from, wp_to, 9.0, velocities)),
+        (los.euler_coupled_batch, (positions, wp_from, wp_to, 7.0, 9.0, velocities,
+                                   attitudes)),
+    ]
+    whole = [law(*args) for law, args in calls]
+    monkeypatch.setattr(los, 'BATCH_CHUNK', 1000)      # 3 chunks, the last one short
+    for (law, args), ref in zip(calls, whole):
+        got = law(*args)
+        assert type(got) is type(ref)
+        for a, b in zip(got, ref):
+            np.testing.assert_array_equal(a, b)
