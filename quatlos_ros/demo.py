@@ -605,6 +605,9 @@ def _execute(run: _Run, mission: Dict[str, Any], children: List[subprocess.Popen
             print('\r' + line if tty else line, end='' if tty else '\n', flush=True)
             next_print = now + (0.25 if tty else 2.0)
         run.spin(0.05)
+    if not args.quiet:
+        line = _progress(run, run_wall0, n)
+        print('\r' + line if tty else line, end='', flush=True)
     # Drain (bounded): the completion report can overtake queued odometry, and a
     # simulator status from after completion carries the final lockstep counts.
     settle = time.monotonic() + 10.0
@@ -612,9 +615,6 @@ def _execute(run: _Run, mission: Dict[str, Any], children: List[subprocess.Popen
     while ((run.sim_values_ns < complete_ns or run.last_sim_ns < complete_ns)
            and time.monotonic() < settle):
         run.spin(0.05)
-    if not args.quiet:
-        line = _progress(run, run_wall0, n)
-        print('\r' + line if tty else line, end='', flush=True)
     return {'completed': True, 'reason': 'complete', '_run_wall0': run_wall0}
 
 
