@@ -70,6 +70,8 @@ MARKER_PERIOD = 0.2
 MAX_MARKER_POINTS = 5000
 #: Stale check period (node clock), s.
 STALE_CHECK_PERIOD = 0.1
+#: Diagnostics (and the path markers for late viewers) every this many timer ticks: 1 Hz.
+DIAGNOSTICS_TICKS = 10
 #: Log throttling for per-message problems, s.
 LOG_THROTTLE = 5.0
 
@@ -209,11 +211,13 @@ class GuidanceNode(Node):
         self.create_subscription(Path, topics.WAYPOINTS, self._on_path, params.qos_waypoints())
         self.create_service(Trigger, topics.RESET, self._on_reset)
         self.create_service(SetBool, topics.ENABLE, self._on_enable)
-        # Both timers run on the steady clock: with use_sim_time a dead simulator takes
-        # /clock with it, and a node-clock timer would never fire to notice.
+        # One timer on the steady clock (with use_sim_time a dead simulator takes /clock
+        # with it, and a node-clock timer would never fire to notice): the stale check
+        # every tick, diagnostics every DIAGNOSTICS_TICKS. One timer, not two: every
+        # entity in the wait set costs the executor time on every odometry message.
         self._wall_clock = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(STALE_CHECK_PERIOD, self._check_stale, clock=self._wall_clock)
-        self.create_timer(1.0, self._on_diagnostics_timer, clock=self._wall_clock)
+        self._ticks = 0
+        self.create_timer(STALE_CHECK_PERIOD, self._on_timer, clock=self._wall_clock)
 
         self._publish_diagnostics()
         cfg = self._guidance.config
@@ -467,6 +471,13 @@ class GuidanceNode(Node):
         key = (self.state, progress.segment if progress else -1, self._enabled)
         if key != self._reported:
             self._publish_diagnostics()
+
+    def _on_timer(self) -> None:
+        self._check_stale()
+        self._ticks += 1
+        if self._ticks >= DIAGNOSTICS_TICKS:
+            self._ticks = 0
+            self._on_diagnostics_timer()
 
     def _on_diagnostics_timer(self) -> None:
         try:
