@@ -33,6 +33,8 @@ import numpy as np
 from quatlos_ros import quaternion
 from quatlos_ros.vehicle import VehicleParameters
 
+_sqrt = math.sqrt
+
 
 @dataclass(slots=True)
 class AutopilotGains:
@@ -77,7 +79,7 @@ class Autopilot:
     """Quaternion-error PD attitude autopilot and PI surge controller (MATH.md §7)."""
 
     __slots__ = ('gains', 'params', '_integral', '_ff_lin', '_ff_quad', '_bgz', '_bgx',
-                 '_sin_max_pitch', '_cos_max_pitch', 'saturated')
+                 '_restoring', '_sin_max_pitch', '_cos_max_pitch', 'saturated')
 
     def __init__(self, gains: AutopilotGains | None = None,
                  params: VehicleParameters | None = None) -> None:
@@ -95,6 +97,7 @@ class Autopilot:
             self._bgx = p.x_g * p.weight - p.x_b * p.buoyancy
         else:
             self._bgz = self._bgx = 0.0
+        self._restoring = self._bgz != 0.0 or self._bgx != 0.0
         self._sin_max_pitch = math.sin(self.gains.max_pitch_command)
         self._cos_max_pitch = math.cos(self.gains.max_pitch_command)
         self._integral = 0.0
@@ -141,7 +144,8 @@ class Autopilot:
         dw, dx, dy, dz = q_desired
         # Pitch-command limit, trig-free: sin(theta_d) = 2 (w y - x z) for zero roll.
         sd = 2.0 * (dw * dy - dx * dz)
-        if sd > self._sin_max_pitch or sd < -self._sin_max_pitch:
+        s_max = self._sin_max_pitch
+        if sd > s_max or sd < -s_max:
             dw, dx, dy, dz = self._limit_pitch(dw, dx, dy, dz, sd)
         # q_e = q* ⊗ q_d
         ew = qw * dw + qx * dx + qy * dy + qz * dz
@@ -151,8 +155,9 @@ class Autopilot:
         # pitch: PD on e_y, rate damping, cancel the restoring moment at the current pitch
         sth = 2.0 * (qw * qy - qx * qz)
         m_cmd = g.kp_pitch * k * ey - g.kd_pitch * q
-        if self._bgz != 0.0 or self._bgx != 0.0:
-            cth = math.sqrt(max(0.0, 1.0 - sth * sth))
+        if self._restoring:
+            cth2 = 1.0 - sth * sth        # cos(theta)^2, >= 0 up to rounding
+            cth = _sqrt(cth2) if cth2 > 0.0 else 0.0
             m_cmd += self._bgz * sth + self._bgx * cth
         n_cmd = g.kp_yaw * k * ez - g.kd_yaw * r
         # surge: feed-forward + PI with conditional integration

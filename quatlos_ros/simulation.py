@@ -140,7 +140,7 @@ class AUVSimulator:
         """Advance ``n`` physics steps (the hot loop: plain floats, locals only)."""
         if n <= 0:
             return
-        step = self._model.step
+        step = self._model.stepper(self.current_ned)   # still-water step if no current
         control = self._autopilot.update_fast
         from_yaw_pitch = quaternion.from_yaw_pitch
         cn, ce, cd = self.current_ned
@@ -152,8 +152,8 @@ class AUVSimulator:
         tau = self._tau
         limits = 0
         for _ in range(n):
-            tau = control(att, s[5], s[8], s[9], qd, ud, dt)
-            s, limited = step(s, tau[0], tau[1], tau[2], cn, ce, cd, dt)
+            tau = X, Mm, N = control(att, s[5], s[8], s[9], qd, ud, dt)
+            s, limited = step(s, X, Mm, N, cn, ce, cd, dt)
             if limited:
                 limits += 1
             att = from_yaw_pitch(s[4], s[3])
@@ -518,13 +518,16 @@ def run_mission(waypoints: Sequence[Sequence[float]], *,
         raise ValueError(f'max_duration must be a finite time > 0 s, got {max_duration!r}')
     max_updates = int(math.floor(max_duration * g_rate + 1e-9))
 
-    rows = []
-    append = rows.append
+    # One sample per guidance step, recorded as flat lists of floats (``extend``) and
+    # turned into arrays once at the end: much cheaper than arrays of tuples.
+    states, attitudes, desired, los_points, taus = [], [], [], [], []
+    scalars = []        # (y_e, z_e, x_e, segment, distance_to_go) per sample
     complete = PathState.COMPLETE
     completed = False
     completion_time = None
     step_guidance = guidance.step
     run_physics = sim._run
+    normalize = quaternion.normalize
     dt_g = 1.0 / g_rate
     wall0 = _time.perf_counter()
     k = 0
@@ -532,18 +535,23 @@ def run_mission(waypoints: Sequence[Sequence[float]], *,
         s = sim._state
         att = sim._attitude
         out = step_guidance(s[:3], s[5:8], att)
-        t = k * dt_g
-        append((t, s, att, out.quaternion, out.cross_track_error,
-                out.vertical_track_error, out.along_track_error, out.segment,
-                out.los_point, out.distance_to_go, sim._tau))
+        states.extend(s)
+        attitudes.extend(att)
+        desired.extend(out.quaternion)
+        los_points.extend(out.los_point)
+        taus.extend(sim._tau)
+        scalars.extend((out.cross_track_error, out.vertical_track_error,
+                        out.along_track_error, out.segment, out.distance_to_go))
         if out.state is complete and not completed:
             completed = True
-            completion_time = t
+            completion_time = k * dt_g
             if stop_on_complete:
                 break
         if k >= max_updates:
             break
-        sim.set_command(out.quaternion, u_d)
+        # sim.set_command(out.quaternion, u_d) without re-validating u_d every step
+        sim._q_desired = normalize(out.quaternion)
+        sim._surge_setpoint = u_d
         run_physics(substeps)
         k += 1
     wall = _time.perf_counter() - wall0
@@ -554,25 +562,27 @@ def run_mission(waypoints: Sequence[Sequence[float]], *,
                         'clipped, not physical')
     if not completed:
         warnings.append(f'mission not completed within {max_duration:.1f} s')
-    cols = list(zip(*rows))
-    states = np.array(cols[1], dtype=float)
+    n = k + 1
+    t = np.arange(n) * dt_g             # = k * dt_g, as in the loop
+    state_rows = np.array(states, dtype=float).reshape(n, vehicle.STATE_SIZE)
+    columns = np.array(scalars, dtype=float).reshape(n, 5).T
     return MissionResult(
-        t=np.array(cols[0], dtype=float),
-        position=states[:, :3].copy(),
-        attitude=np.array(cols[2], dtype=float),
-        velocity=states[:, 5:].copy(),
-        desired_attitude=np.array(cols[3], dtype=float),
-        cross_track_error=np.array(cols[4], dtype=float),
-        vertical_track_error=np.array(cols[5], dtype=float),
-        along_track_error=np.array(cols[6], dtype=float),
-        active_segment=np.array(cols[7], dtype=int),
-        los_point=np.array(cols[8], dtype=float),
-        distance_to_go=np.array(cols[9], dtype=float),
-        tau=np.array(cols[10], dtype=float),
+        t=t,
+        position=state_rows[:, :3].copy(),
+        attitude=np.array(attitudes, dtype=float).reshape(n, 4),
+        velocity=state_rows[:, 5:].copy(),
+        desired_attitude=np.array(desired, dtype=float).reshape(n, 4),
+        cross_track_error=columns[0].copy(),
+        vertical_track_error=columns[1].copy(),
+        along_track_error=columns[2].copy(),
+        active_segment=np.array(scalars[3::5], dtype=int),
+        los_point=np.array(los_points, dtype=float).reshape(n, 3),
+        distance_to_go=columns[4].copy(),
+        tau=np.array(taus, dtype=float).reshape(n, 3),
         waypoints=np.array(wp, dtype=float),
         completed=completed,
         completion_time=completion_time,
-        duration=float(cols[0][-1]),
+        duration=float(k * dt_g),
         wall_time=wall,
         pitch_limit_count=sim.pitch_limit_count,
         settings=settings,

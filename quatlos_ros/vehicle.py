@@ -33,13 +33,15 @@ pitch-heave oscillation that is damped below about 1.8 m/s and grows above; the
 autopilot (:mod:`quatlos_ros.autopilot`) stabilises both.
 
 The hot path (:meth:`VehicleModel.step`) works on plain floats, not numpy: for a 10-state
-model numpy's per-call overhead dominates. ``M^-1`` is precomputed once per parameter set.
+model numpy's per-call overhead dominates. ``M^-1`` is precomputed once per parameter set,
+and a still-water derivative (``nu_c = 0``, the default) is chosen once per run
+(:meth:`VehicleModel.stepper`).
 """
 
 from dataclasses import asdict, dataclass, fields, replace
 import functools
 import math
-from typing import Sequence, Tuple
+from typing import Callable, Sequence, Tuple
 
 import numpy as np
 
@@ -201,10 +203,13 @@ class VehicleModel:
     Compiled 5-DOF dynamics for one parameter set (plain-float hot path).
 
     Use :func:`model` to get a cached instance. :meth:`derivative` and :meth:`step` take
-    and return tuples of 10 floats in the order of :data:`STATE_NAMES`.
+    and return tuples of 10 floats in the order of :data:`STATE_NAMES`;
+    ``derivative_still_water`` / ``step_still_water`` are the same for ``nu_c = 0`` (they
+    take and ignore the current), :meth:`stepper` picks one of the two steps.
     """
 
-    __slots__ = ('params', 'derivative', 'step', 'minv')
+    __slots__ = ('params', 'derivative', 'step', 'derivative_still_water',
+                 'step_still_water', 'minv')
 
     def __init__(self, params: VehicleParameters) -> None:
         """Precompute constants and ``M^-1`` and build the closures."""
@@ -224,6 +229,7 @@ class VehicleModel:
         Mu, Mv, Mw = mf[0][0], mf[1][1], mf[2][2]
         Muq, Mvr, Mwq = mf[0][3], mf[1][4], mf[2][3]
         mzg = m * p.z_g
+        nmzg = -mzg
         # M^-1 blocks: {u, w, q} and {v, r} (the only couplings this parametrisation has)
         mi = minv.tolist()
         i_uu, i_uw, i_uq = mi[0][0], mi[0][2], mi[0][3]
@@ -231,12 +237,17 @@ class VehicleModel:
         i_vv, i_vr, i_rr = mi[1][1], mi[1][4], mi[4][4]
         Xu, Xuu, Yv, Yvv, Zw, Zww = p.X_u, p.X_uu, p.Y_v, p.Y_vv, p.Z_w, p.Z_ww
         Mql, Mqq, Nrl, Nrr = p.M_q, p.M_qq, p.N_r, p.N_rr
+        # Lift at the body centre of pressure x_cp and at the fins x_fin: a force -k |u_r|
+        # times the local cross-flow (v_r + x r, w_r - x q) at each station x. Summed over
+        # both it needs only k0 = sum k, k1 = sum k x, k2 = sum k x^2; k0 k2 >= k1^2
+        # (Cauchy-Schwarz), so the lift power -|u_r| [v_r, r] K [v_r, r]^T is <= 0.
         kb, xcp, kf, xf = p.body_lift, p.x_cp, p.fin_lift, p.x_fin
-        max_pitch = p.max_pitch
+        k0 = kb + kf
+        k1 = kb * xcp + kf * xf
+        k2 = kb * xcp * xcp + kf * xf * xf
         cos = math.cos
         sin = math.sin
         fabs = abs
-        pi = math.pi
 
         def derivative(th, psi, u, v, w, q, r, X, Mm, N, cn, ce, cd):
             cth = cos(th)
@@ -257,26 +268,21 @@ class VehicleModel:
             ax = Mu * ur + Muq * q
             ay = Mv * vr + Mvr * r
             az = Mw * wr + Mwq * q
-            bx = -mzg * vr
+            bx = nmzg * vr
             aur = fabs(ur)
-            # lift: force -k |u_r| (local cross-flow) at the station x (power <= 0)
-            cb = kb * aur
-            cf = kf * aur
-            svb = cb * (vr + xcp * r)
-            svf = cf * (vr + xf * r)
-            swb = cb * (wr - xcp * q)
-            swf = cf * (wr - xf * q)
-            # right-hand side tau - C nu_r - D nu_r - g, rows u, v, w, q, r
+            # right-hand side tau - C nu_r - D nu_r - g, rows u, v, w, q, r (lift: see k0)
             fu = X - (q * az - r * ay) + (Xu + Xuu * aur) * ur - WmB * sth
-            fv = -r * ax + (Yv + Yvv * fabs(vr)) * vr - svb - svf
-            fw = q * ax + (Zw + Zww * fabs(wr)) * wr - swb - swf + WmB * cth
+            fv = (Yv + Yvv * fabs(vr)) * vr - r * ax - aur * (k0 * vr + k1 * r)
+            fw = (q * ax + (Zw + Zww * fabs(wr)) * wr - aur * (k0 * wr - k1 * q)
+                  + WmB * cth)
             fq = (Mm - (r * bx + wr * ax - ur * az) + (Mql + Mqq * fabs(q)) * q
-                  + xcp * swb + xf * swf - BGz * sth - BGx * cth)
-            fr = (N - (-q * bx + ur * ay - vr * ax) + (Nrl + Nrr * fabs(r)) * r
-                  - xcp * svb - xf * svf)
-            return (cps * cth * u - sps * v + cps * sth * w,
-                    sps * cth * u + cps * v + sps * sth * w,
-                    -sth * u + cth * w,
+                  + aur * (k1 * wr - k2 * q) - BGz * sth - BGx * cth)
+            fr = (N - (ur * ay - q * bx - vr * ax) + (Nrl + Nrr * fabs(r)) * r
+                  - aur * (k1 * vr + k2 * r))
+            uh = cth * u + sth * w    # kinematics, eqs. (4)-(8), (x, y, z)' = R (u, v, w)
+            return (cps * uh - sps * v,
+                    sps * uh + cps * v,
+                    cth * w - sth * u,
                     q,
                     r / cth,
                     i_uu * fu + i_uw * fw + i_uq * fq + r * vc - q * wc,
@@ -285,53 +291,111 @@ class VehicleModel:
                     i_uq * fu + i_wq * fw + i_qq * fq,
                     i_vr * fv + i_rr * fr)
 
-        def step(s, X, Mm, N, cn, ce, cd, h):
-            x0, x1, x2, x3, x4, x5, x6, x7, x8, x9 = s
-            h2 = 0.5 * h
-            k = derivative(x3, x4, x5, x6, x7, x8, x9, X, Mm, N, cn, ce, cd)
-            a0, a1, a2, a3, a4, a5, a6, a7, a8, a9 = k
-            k = derivative(x3 + h2 * a3, x4 + h2 * a4, x5 + h2 * a5, x6 + h2 * a6,
-                           x7 + h2 * a7, x8 + h2 * a8, x9 + h2 * a9,
-                           X, Mm, N, cn, ce, cd)
-            b0, b1, b2, b3, b4, b5, b6, b7, b8, b9 = k
-            k = derivative(x3 + h2 * b3, x4 + h2 * b4, x5 + h2 * b5, x6 + h2 * b6,
-                           x7 + h2 * b7, x8 + h2 * b8, x9 + h2 * b9,
-                           X, Mm, N, cn, ce, cd)
-            c0, c1, c2, c3, c4, c5, c6, c7, c8, c9 = k
-            d0, d1, d2, d3, d4, d5, d6, d7, d8, d9 = derivative(
-                x3 + h * c3, x4 + h * c4, x5 + h * c5, x6 + h * c6,
-                x7 + h * c7, x8 + h * c8, x9 + h * c9, X, Mm, N, cn, ce, cd)
-            h6 = h / 6.0
-            th = x3 + h6 * (a3 + 2.0 * (b3 + c3) + d3)
-            psi = x4 + h6 * (a4 + 2.0 * (b4 + c4) + d4)
-            q = x8 + h6 * (a8 + 2.0 * (b8 + c8) + d8)
-            limited = False
-            if th > max_pitch:
-                th = max_pitch
-                limited = True
-                if q > 0.0:
-                    q = 0.0
-            elif th < -max_pitch:
-                th = -max_pitch
-                limited = True
-                if q < 0.0:
-                    q = 0.0
-            if psi > pi:
-                psi -= 2.0 * pi
-            elif psi <= -pi:
-                psi += 2.0 * pi
-            return ((x0 + h6 * (a0 + 2.0 * (b0 + c0) + d0),
-                     x1 + h6 * (a1 + 2.0 * (b1 + c1) + d1),
-                     x2 + h6 * (a2 + 2.0 * (b2 + c2) + d2),
-                     th, psi,
-                     x5 + h6 * (a5 + 2.0 * (b5 + c5) + d5),
-                     x6 + h6 * (a6 + 2.0 * (b6 + c6) + d6),
-                     x7 + h6 * (a7 + 2.0 * (b7 + c7) + d7),
-                     q,
-                     x9 + h6 * (a9 + 2.0 * (b9 + c9) + d9)), limited)
+        def derivative_still_water(th, psi, u, v, w, q, r, X, Mm, N, cn=0.0, ce=0.0, cd=0.0):
+            # derivative() with nu_c = 0 (cn, ce, cd ignored): nu_r = nu and no current
+            # rate; the same floating-point operations in the same order, so bitwise equal.
+            cth = cos(th)
+            sth = sin(th)
+            cps = cos(psi)
+            sps = sin(psi)
+            ax = Mu * u + Muq * q
+            ay = Mv * v + Mvr * r
+            az = Mw * w + Mwq * q
+            bx = nmzg * v
+            au = fabs(u)
+            fu = X - (q * az - r * ay) + (Xu + Xuu * au) * u - WmB * sth
+            fv = (Yv + Yvv * fabs(v)) * v - r * ax - au * (k0 * v + k1 * r)
+            fw = (q * ax + (Zw + Zww * fabs(w)) * w - au * (k0 * w - k1 * q)
+                  + WmB * cth)
+            fq = (Mm - (r * bx + w * ax - u * az) + (Mql + Mqq * fabs(q)) * q
+                  + au * (k1 * w - k2 * q) - BGz * sth - BGx * cth)
+            fr = (N - (u * ay - q * bx - v * ax) + (Nrl + Nrr * fabs(r)) * r
+                  - au * (k1 * v + k2 * r))
+            uh = cth * u + sth * w
+            return (cps * uh - sps * v,
+                    sps * uh + cps * v,
+                    cth * w - sth * u,
+                    q,
+                    r / cth,
+                    i_uu * fu + i_uw * fw + i_uq * fq,
+                    i_vv * fv + i_vr * fr,
+                    i_uw * fu + i_ww * fw + i_wq * fq,
+                    i_uq * fu + i_wq * fw + i_qq * fq,
+                    i_vr * fv + i_rr * fr)
 
         self.derivative = derivative
-        self.step = step
+        self.step = _rk4(derivative, p.max_pitch)
+        self.derivative_still_water = derivative_still_water
+        self.step_still_water = _rk4(derivative_still_water, p.max_pitch)
+
+    def stepper(self, current_ned: Sequence[float] = (0.0, 0.0, 0.0)) -> Callable:
+        """
+        Return the RK4 step for a constant current: :meth:`step` or ``step_still_water``.
+
+        Both have the signature of :meth:`step`; the still-water one is chosen when every
+        component of ``current_ned`` (m/s, NED) is zero and gives the same result, faster.
+        """
+        cn, ce, cd = current_ned
+        if cn == 0.0 and ce == 0.0 and cd == 0.0:
+            return self.step_still_water
+        return self.step
+
+
+def _rk4(derivative: Callable, max_pitch: float) -> Callable:
+    """
+    Build the fixed-step RK4 step (MATH.md §7) over ``derivative`` (plain floats).
+
+    ``step(s, X, Mm, N, cn, ce, cd, h) -> (new_state, pitch_limited)``: pitch held inside
+    ``+-max_pitch`` (outward pitch rate zeroed), yaw wrapped to (-pi, pi].
+    """
+    pi = math.pi
+    two_pi = _TWO_PI
+
+    def step(s, X, Mm, N, cn, ce, cd, h):
+        x0, x1, x2, x3, x4, x5, x6, x7, x8, x9 = s
+        h2 = 0.5 * h
+        # positions (x0..x2) do not enter the derivative: stages pass x3..x9 only
+        a0, a1, a2, a3, a4, a5, a6, a7, a8, a9 = derivative(
+            x3, x4, x5, x6, x7, x8, x9, X, Mm, N, cn, ce, cd)
+        b0, b1, b2, b3, b4, b5, b6, b7, b8, b9 = derivative(
+            x3 + h2 * a3, x4 + h2 * a4, x5 + h2 * a5, x6 + h2 * a6,
+            x7 + h2 * a7, x8 + h2 * a8, x9 + h2 * a9, X, Mm, N, cn, ce, cd)
+        c0, c1, c2, c3, c4, c5, c6, c7, c8, c9 = derivative(
+            x3 + h2 * b3, x4 + h2 * b4, x5 + h2 * b5, x6 + h2 * b6,
+            x7 + h2 * b7, x8 + h2 * b8, x9 + h2 * b9, X, Mm, N, cn, ce, cd)
+        d0, d1, d2, d3, d4, d5, d6, d7, d8, d9 = derivative(
+            x3 + h * c3, x4 + h * c4, x5 + h * c5, x6 + h * c6,
+            x7 + h * c7, x8 + h * c8, x9 + h * c9, X, Mm, N, cn, ce, cd)
+        h6 = h / 6.0
+        th = x3 + h6 * (a3 + 2.0 * (b3 + c3) + d3)
+        psi = x4 + h6 * (a4 + 2.0 * (b4 + c4) + d4)
+        q = x8 + h6 * (a8 + 2.0 * (b8 + c8) + d8)
+        limited = False
+        if th > max_pitch:
+            th = max_pitch
+            limited = True
+            if q > 0.0:
+                q = 0.0
+        elif th < -max_pitch:
+            th = -max_pitch
+            limited = True
+            if q < 0.0:
+                q = 0.0
+        if psi > pi:
+            psi -= two_pi
+        elif psi <= -pi:
+            psi += two_pi
+        return ((x0 + h6 * (a0 + 2.0 * (b0 + c0) + d0),
+                 x1 + h6 * (a1 + 2.0 * (b1 + c1) + d1),
+                 x2 + h6 * (a2 + 2.0 * (b2 + c2) + d2),
+                 th, psi,
+                 x5 + h6 * (a5 + 2.0 * (b5 + c5) + d5),
+                 x6 + h6 * (a6 + 2.0 * (b6 + c6) + d6),
+                 x7 + h6 * (a7 + 2.0 * (b7 + c7) + d7),
+                 q,
+                 x9 + h6 * (a9 + 2.0 * (b9 + c9) + d9)), limited)
+
+    return step
 
 
 @functools.lru_cache(maxsize=64)
@@ -378,7 +442,8 @@ def derivative(state: Sequence[float], tau: Sequence[float],
     s = _as_state(state)
     X, Mm, N = _as3(tau, 'tau')
     cn, ce, cd = _as3(current_ned, 'current_ned')
-    f = model(params).derivative
+    mdl = model(params)
+    f = mdl.derivative if (cn, ce, cd) != (0.0, 0.0, 0.0) else mdl.derivative_still_water
     return np.array(f(s[3], s[4], s[5], s[6], s[7], s[8], s[9], X, Mm, N, cn, ce, cd))
 
 
@@ -398,7 +463,8 @@ def rk4_step(state: Sequence[float], tau: Sequence[float], dt: float,
     s = _as_state(state)
     X, Mm, N = _as3(tau, 'tau')
     cn, ce, cd = _as3(current_ned, 'current_ned')
-    new, limited = model(params).step(s, X, Mm, N, cn, ce, cd, float(dt))
+    step = model(params).stepper((cn, ce, cd))
+    new, limited = step(s, X, Mm, N, cn, ce, cd, float(dt))
     return np.array(new), limited
 
 

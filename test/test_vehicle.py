@@ -240,3 +240,91 @@ def test_state_with_wrong_size_is_rejected():
         vehicle.derivative(np.zeros(9), (0.0, 0.0, 0.0))
     with pytest.raises(ValueError, match='dt'):
         vehicle.rk4_step(np.zeros(10), (0.0, 0.0, 0.0), 0.0)
+
+
+def _reference_derivative(s, tau, p, current):
+    """
+    Oracle: eq. (2) written out with numpy, term by term (MATH.md §7).
+
+    ``M nu_r' = tau - C(nu_r) nu_r - D(nu_r) nu_r - g`` with the Kirchhoff-form Coriolis
+    from the momentum ``M nu_r`` (cross products, roll rate zero), damping per axis, the
+    body and fin lift as two separate stations (force and its moment arm), the restoring
+    vector, then ``nu' = nu_r' - omega x nu_c``; solved with ``np.linalg.solve``.
+    """
+    th, psi = s[3], s[4]
+    nu = np.asarray(s[5:], dtype=float)
+    cth, sth = math.cos(th), math.sin(th)
+    rz = np.array([[math.cos(psi), -math.sin(psi), 0.0],
+                   [math.sin(psi), math.cos(psi), 0.0], [0.0, 0.0, 1.0]])
+    ry = np.array([[cth, 0.0, sth], [0.0, 1.0, 0.0], [-sth, 0.0, cth]])
+    rot = rz @ ry
+    nu_c = rot.T @ np.asarray(current, dtype=float)
+    nu_r = nu - np.concatenate((nu_c, [0.0, 0.0]))
+    ur, vr, wr, q, r = nu_r
+    mass = vehicle.mass_matrix(p)
+    a = (mass @ nu_r)[:3]                       # linear momentum
+    b = np.array([-p.mass * p.z_g * vr, 0.0, 0.0])  # roll angular momentum (CG offset)
+    omega = np.array([0.0, q, r])
+    lin = np.array([ur, vr, wr])
+    coriolis_force = np.cross(omega, a)
+    coriolis_moment = np.cross(omega, b) + np.cross(lin, a)
+    damping = np.array([-(p.X_u + p.X_uu * abs(ur)) * ur, -(p.Y_v + p.Y_vv * abs(vr)) * vr,
+                        -(p.Z_w + p.Z_ww * abs(wr)) * wr, -(p.M_q + p.M_qq * abs(q)) * q,
+                        -(p.N_r + p.N_rr * abs(r)) * r])
+    lift = np.zeros(5)
+    for k, x in ((p.body_lift, p.x_cp), (p.fin_lift, p.x_fin)):
+        y_force = -k * abs(ur) * (vr + x * r)
+        z_force = -k * abs(ur) * (wr - x * q)
+        lift += [0.0, y_force, z_force, -x * z_force, x * y_force]
+    W, B = p.weight, p.buoyancy
+    restoring = np.array([(W - B) * sth, 0.0, -(W - B) * cth,
+                          (p.z_g * W - p.z_b * B) * sth + (p.x_g * W - p.x_b * B) * cth,
+                          0.0])
+    forces = (np.array([tau[0], 0.0, 0.0, tau[1], tau[2]])
+              - np.concatenate((coriolis_force, coriolis_moment[1:]))
+              - damping + lift - restoring)
+    nu_r_dot = np.linalg.solve(mass, forces)
+    omega_full = np.array([-r * sth / cth, nu[3], nu[4]])   # zero roll: p = -r tan(theta)
+    nu_dot = nu_r_dot + np.concatenate((-np.cross(omega_full, nu_c), [0.0, 0.0]))
+    return np.concatenate((rot @ nu[:3], [nu[3], nu[4] / cth], nu_dot))
+
+
+@pytest.mark.parametrize('current', [(0.0, 0.0, 0.0), (0.3, -0.2, 0.1)])
+def test_derivative_matches_term_by_term_oracle(current):
+    p = vehicle.remus100(net_buoyancy=3.0, x_g=0.01, z_b=-0.002)   # every restoring term
+    rng = np.random.default_rng(11)
+    for _ in range(50):
+        s = np.concatenate((rng.uniform(-5, 5, 3), [rng.uniform(-1.0, 1.0),
+                            rng.uniform(-3, 3)], rng.uniform(-2, 2, 3),
+                            rng.uniform(-0.6, 0.6, 2)))
+        tau = rng.uniform(-5, 5, 3)
+        expected = _reference_derivative(s, tau, p, current)
+        got = vehicle.derivative(s, tau, p, current)
+        np.testing.assert_allclose(got, expected, rtol=1e-11, atol=1e-11)
+
+
+def test_still_water_derivative_and_step_equal_the_general_ones_without_current():
+    mdl = vehicle.model()
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        s = tuple(float(c) for c in np.concatenate((
+            rng.uniform(-50, 50, 3), [rng.uniform(-1.2, 1.2), rng.uniform(-3, 3)],
+            rng.uniform(-2.5, 2.5, 3), rng.uniform(-1, 1, 2))))
+        X, Mm, N = (float(c) for c in rng.uniform(-20, 20, 3))
+        args = s[3:] + (X, Mm, N, 0.0, 0.0, 0.0)
+        assert mdl.derivative_still_water(*args) == mdl.derivative(*args)   # bitwise
+        assert (mdl.step_still_water(s, X, Mm, N, 0.0, 0.0, 0.0, DT)
+                == mdl.step(s, X, Mm, N, 0.0, 0.0, 0.0, DT))
+
+
+def test_stepper_uses_the_still_water_step_only_without_current():
+    mdl = vehicle.model()
+    assert mdl.stepper((0.0, 0.0, 0.0)) is mdl.step_still_water
+    assert mdl.stepper((0.0, -0.0, 0.0)) is mdl.step_still_water
+    for current in ((0.1, 0.0, 0.0), (0.0, -0.2, 0.0), (0.0, 0.0, 1e-9)):
+        assert mdl.stepper(current) is mdl.step
+    # a current really changes the step (the general one is not a still-water copy)
+    s = (0.0, 0.0, 0.0, 0.1, 0.2, 1.5, 0.0, 0.0, 0.0, 0.0)
+    still, _ = mdl.step(s, 5.0, 0.0, 0.0, 0.0, 0.0, 0.0, DT)
+    moving, _ = mdl.step(s, 5.0, 0.0, 0.0, 0.0, 0.3, 0.0, DT)
+    assert max(abs(a - b) for a, b in zip(moving[5:], still[5:])) > 1e-3   # m/s, rad/s
