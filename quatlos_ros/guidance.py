@@ -7,7 +7,7 @@ both call, so the node and the simulation can never disagree about the guidance.
 
 from dataclasses import dataclass, fields, replace
 import math
-from typing import List, NamedTuple, Optional, Sequence, Tuple
+from typing import Callable, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -142,6 +142,7 @@ class Guidance:
         self._path = PathManager(config.acceptance_radius, config.end_behavior,
                                  planar=config.mode == 'horizontal')
         self._unanchored: Optional[np.ndarray] = None   # path given before any position
+        self._law = _make_law(config)
 
     @property
     def config(self) -> GuidanceConfig:
@@ -164,6 +165,7 @@ class Guidance:
             self._path.acceptance_radius = old_radius
             raise
         self._config = config
+        self._law = _make_law(config)
 
     def set_path(self, waypoints, position: Optional[Sequence[float]] = None) -> List[str]:
         """
@@ -244,34 +246,54 @@ class Guidance:
                               progress.distance_to_go, progress.switched,
                               progress.wp_from, progress.wp_to)
 
-    def _law(self, position, wp_from, wp_to, velocity, attitude) -> los.LOSCommand:
-        cfg = self._config
-        if cfg.mode == 'coupled':
-            args = (position, wp_from, wp_to, cfg.lookahead_horizontal,
-                    cfg.lookahead_vertical, velocity, attitude)
-            kwargs = {'min_speed': cfg.min_speed,
-                      'compensate_sideslip': cfg.compensate_sideslip,
-                      'compensate_angle_of_attack': cfg.compensate_angle_of_attack}
-            cmd = los.coupled(*args, **kwargs)
-            if cfg.representation == 'euler':
-                cmd = cmd._replace(quaternion=quat.from_yaw_pitch(
-                    *los.euler_coupled(*args, **kwargs)))
-            return cmd
+
+def _make_law(cfg: GuidanceConfig) -> Callable[..., los.LOSCommand]:
+    """
+    Bind the settings into ``law(position, wp_from, wp_to, velocity, attitude)``.
+
+    Done once per configuration, so a step only calls the law (MATH.md §3, §5); with
+    representation 'euler' the quaternion is the Euler law's, converted (the oracle form).
+    """
+    if cfg.mode == 'coupled':
+        d_h, d_v = cfg.lookahead_horizontal, cfg.lookahead_vertical
+        kwargs = {'min_speed': cfg.min_speed,
+                  'compensate_sideslip': cfg.compensate_sideslip,
+                  'compensate_angle_of_attack': cfg.compensate_angle_of_attack}
+
+        def law(position, wp_from, wp_to, velocity, attitude):
+            return los.coupled(position, wp_from, wp_to, d_h, d_v, velocity, attitude,
+                               **kwargs)
+
+        def euler(position, wp_from, wp_to, velocity, attitude):
+            return los.euler_coupled(position, wp_from, wp_to, d_h, d_v, velocity,
+                                     attitude, **kwargs)
+    else:
         if cfg.mode == 'horizontal':
-            law, euler, lookahead, compensate = (
+            plane, plane_euler, delta, compensate = (
                 los.horizontal, los.euler_horizontal, cfg.lookahead_horizontal,
                 cfg.compensate_sideslip)
         else:
-            law, euler, lookahead, compensate = (
+            plane, plane_euler, delta, compensate = (
                 los.vertical, los.euler_vertical, cfg.lookahead_vertical,
                 cfg.compensate_angle_of_attack)
-        args = (position, wp_from, wp_to, lookahead, velocity)
-        kwargs = {'min_speed': cfg.min_speed, 'compensate': compensate,
-                  'attitude': attitude}
-        cmd = law(*args, **kwargs)
-        if cfg.representation == 'euler':
-            cmd = cmd._replace(quaternion=quat.from_yaw_pitch(*euler(*args, **kwargs)))
-        return cmd
+        min_speed = cfg.min_speed
+
+        def law(position, wp_from, wp_to, velocity, attitude):
+            return plane(position, wp_from, wp_to, delta, velocity, min_speed=min_speed,
+                         compensate=compensate, attitude=attitude)
+
+        def euler(position, wp_from, wp_to, velocity, attitude):
+            return plane_euler(position, wp_from, wp_to, delta, velocity,
+                               min_speed=min_speed, compensate=compensate,
+                               attitude=attitude)
+    if cfg.representation == 'quaternion':
+        return law
+
+    def euler_law(position, wp_from, wp_to, velocity, attitude):
+        cmd = law(position, wp_from, wp_to, velocity, attitude)
+        return cmd._replace(quaternion=quat.from_yaw_pitch(
+            *euler(position, wp_from, wp_to, velocity, attitude)))
+    return euler_law
 
 
 def _hold_course(direction, attitude) -> quat.Quaternion:
