@@ -46,13 +46,37 @@ def run_one(name: str, quick: bool, results_dir: str, source: bool) -> int:
         return proc.wait(timeout=timeout)
     except subprocess.TimeoutExpired:
         print(f'\n{name}: timed out after {timeout} s', flush=True)
-        os.killpg(proc.pid, 9)
-        proc.wait()
+        _stop_tree(proc)
         return 124
     except KeyboardInterrupt:
-        os.killpg(proc.pid, 9)
-        proc.wait()
+        _stop_tree(proc)
         raise
+
+
+def _stop_tree(proc: subprocess.Popen) -> None:
+    """
+    Stop a benchmark and every node it started, by PID.
+
+    The nodes run in sessions of their own (so a signal to the benchmark's group misses
+    them): SIGTERM first, so the benchmark's own clean-up runs, then SIGKILL whatever of
+    the process tree is left.
+    """
+    import psutil
+    try:
+        tree = [psutil.Process(proc.pid)] + psutil.Process(proc.pid).children(recursive=True)
+    except psutil.NoSuchProcess:
+        tree = []
+    proc.terminate()
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        pass
+    for p in tree:
+        try:
+            p.kill()
+        except psutil.NoSuchProcess:
+            pass
+    proc.wait()
 
 
 def summarise(names: Sequence[str], results_dir: str, codes: dict) -> List[dict]:
