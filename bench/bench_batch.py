@@ -9,7 +9,6 @@ run (interleaved), and against the scalar law's rate. Memory: the peak of numpy'
 allocations during one call (tracemalloc traces numpy's buffers), per sample.
 """
 
-import argparse
 import gc
 import math
 import sys
@@ -162,12 +161,7 @@ def run(quick: bool = False, results_dir: Optional[str] = None) -> Dict[str, Any
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Command line: ``python bench/bench_batch.py [--quick] [--results DIR]``."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    parser.add_argument('--quick', action='store_true', help='tiny sizes (smoke test)')
-    parser.add_argument('--results', default=None, help='folder for the JSON')
-    args = parser.parse_args(argv)
-    run(args.quick, args.results)
-    return 0
+    return common.cli(run, __doc__, argv, nodes=False)
 
 
 if __name__ == '__main__':

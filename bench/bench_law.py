@@ -23,7 +23,6 @@ IQR. Also reported: a cProfile of the composed form and of the Euler path, the c
 CPython primitives involved, and static counts of arithmetic ops and calls.
 """
 
-import argparse
 import cProfile
 import dis
 import gc
@@ -431,12 +430,7 @@ def run(quick: bool = False, results_dir: Optional[str] = None) -> Dict[str, Any
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Command line: ``python bench/bench_law.py [--quick] [--results DIR]``."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    parser.add_argument('--quick', action='store_true', help='tiny sizes (smoke test)')
-    parser.add_argument('--results', default=None, help='folder for the JSON')
-    args = parser.parse_args(argv)
-    run(args.quick, args.results)
-    return 0
+    return common.cli(run, __doc__, argv, nodes=False)
 
 
 if __name__ == '__main__':

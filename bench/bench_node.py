@@ -19,7 +19,6 @@ this process sends Odometry with a unique stamp and times the answer that carrie
 - Memory: RSS of the guidance node after 1,000 and after 100,000 messages.
 """
 
-import argparse
 import gc
 import statistics
 import sys
@@ -336,14 +335,7 @@ def run(quick: bool = False, results_dir: Optional[str] = None,
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Command line: ``python bench/bench_node.py [--quick] [--source] [--results DIR]``."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    parser.add_argument('--quick', action='store_true', help='tiny sizes (smoke test)')
-    parser.add_argument('--source', action='store_true',
-                        help='run the node from the source tree, not the console script')
-    parser.add_argument('--results', default=None, help='folder for the JSON')
-    args = parser.parse_args(argv)
-    run(args.quick, args.results, args.source)
-    return 0
+    return common.cli(run, __doc__, argv, nodes=True)
 
 
 if __name__ == '__main__':

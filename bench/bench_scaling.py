@@ -16,7 +16,6 @@ interleaved across the path lengths (so machine noise falls on all of them alike
   CPU per message over a windowed stream, and its RSS.
 """
 
-import argparse
 import statistics
 import sys
 import time
@@ -249,14 +248,7 @@ def run(quick: bool = False, results_dir: Optional[str] = None,
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Command line: ``python bench/bench_scaling.py [--quick] [--source] [--results DIR]``."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    parser.add_argument('--quick', action='store_true', help='tiny sizes (smoke test)')
-    parser.add_argument('--source', action='store_true',
-                        help='run the node from the source tree, not the console script')
-    parser.add_argument('--results', default=None, help='folder for the JSON')
-    args = parser.parse_args(argv)
-    run(args.quick, args.results, args.source)
-    return 0
+    return common.cli(run, __doc__, argv, nodes=True)
 
 
 if __name__ == '__main__':

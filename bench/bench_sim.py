@@ -14,7 +14,6 @@ Benchmark 4: simulation speed, ROS-free and two-node lockstep, and where the tim
   measured in process; the rest is ROS 2: executor, serialisation, DDS loopback).
 """
 
-import argparse
 import cProfile
 import os
 import pstats
@@ -361,14 +360,7 @@ def run(quick: bool = False, results_dir: Optional[str] = None,
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Command line: ``python bench/bench_sim.py [--quick] [--source] [--results DIR]``."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    parser.add_argument('--quick', action='store_true', help='tiny sizes (smoke test)')
-    parser.add_argument('--source', action='store_true',
-                        help='run the nodes from the source tree, not the console scripts')
-    parser.add_argument('--results', default=None, help='folder for the JSON')
-    args = parser.parse_args(argv)
-    run(args.quick, args.results, args.source)
-    return 0
+    return common.cli(run, __doc__, argv, nodes=True)
 
 
 if __name__ == '__main__':

@@ -7,6 +7,7 @@ machines are noisy; absolute times drift), records the machine it ran on, and wr
 importing this module sets the two variables in ``os.environ`` (and so in every child).
 """
 
+import argparse
 import datetime
 import importlib.metadata
 import json
@@ -16,7 +17,7 @@ import platform
 import statistics
 import subprocess
 import sys
-from typing import Any, Dict, Iterable, List, Optional, Sequence
+from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence
 
 BENCH_DIR = os.path.dirname(os.path.abspath(__file__))
 REPO_DIR = os.path.dirname(BENCH_DIR)
@@ -246,3 +247,26 @@ def print_targets(targets: List[Dict[str, Any]]) -> None:
         flag = 'MET   ' if t['met'] else 'MISSED'
         print(f'  [{flag}] {t["description"]}: {format_number(t["value"])} '
               f'(target {t["op"]} {format_number(t["limit"])})')
+
+
+def cli(run: Callable[..., Any], doc: str, argv: Optional[Sequence[str]] = None,
+        nodes: bool = False) -> int:
+    """
+    Parse a benchmark's command line and call ``run(quick, results[, source])``.
+
+    ``--quick`` (tiny sizes, the smoke test), ``--results DIR`` (folder for the JSON) and,
+    for benchmarks that start nodes, ``--source`` (run them from the source tree).
+    """
+    parser = argparse.ArgumentParser(description=doc.strip().splitlines()[0])
+    parser.add_argument('--quick', action='store_true', help='tiny sizes (smoke test)')
+    parser.add_argument('--results', default=None, help='folder for the JSON')
+    if nodes:
+        parser.add_argument('--source', action='store_true',
+                            help='run the nodes from the source tree, not the console '
+                                 'scripts')
+    args = parser.parse_args(argv)
+    if nodes:
+        run(args.quick, args.results, args.source)
+    else:
+        run(args.quick, args.results)
+    return 0
