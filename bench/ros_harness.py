@@ -14,7 +14,6 @@ Process and measurement harness of the ROS benchmarks (3 and 5).
 import math
 import os
 import random
-import signal
 import subprocess
 import sys
 import tempfile
@@ -22,6 +21,8 @@ import time
 from typing import Any, Callable, Dict, List, Optional, Sequence
 
 import common
+
+from quatlos_ros import processes  # noqa: I100 (after the local common)
 
 common.loopback_env()
 # A private DDS domain for this benchmark run (tests use 1–100).
@@ -105,26 +106,15 @@ def spawn_echo(namespace: str, variant: str = '') -> subprocess.Popen:
 
 
 def stop(proc: Optional[subprocess.Popen], timeout: float = 5.0) -> Optional[int]:
-    """Stop one spawned process by PID: SIGINT, wait, then SIGKILL its process group."""
+    """Stop one spawned process by PID (SIGINT, then SIGKILL) and remove its log."""
     if proc is None:
         return None
-    if proc.poll() is None:
-        try:
-            os.kill(proc.pid, signal.SIGINT)
-            proc.wait(timeout=timeout)
-        except (ProcessLookupError, subprocess.TimeoutExpired):
-            pass
-    if proc.poll() is None:
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        proc.wait(timeout=timeout)
+    code = processes.stop_process(proc, timeout)
     try:
         os.unlink(proc.log_path)
     except (AttributeError, OSError):
         pass
-    return proc.returncode
+    return code
 
 
 def read_log(proc: subprocess.Popen, tail: int = 3000) -> str:

@@ -42,14 +42,14 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
+from . import processes
+
 #: Convergence: the errors count once |(y_e, z_e)| first drops below this, m.
 CONVERGENCE_RADIUS = 1.0
 #: "Steady" errors: samples at least this far along the active segment, m.
 STEADY_ALONG_TRACK = 30.0
 #: Wall time the demo waits for the two nodes to discover each other, s.
 DISCOVERY_TIMEOUT = 30.0
-#: How long a child gets to exit after SIGINT before SIGKILL, s.
-STOP_TIMEOUT = 5.0
 #: Re-publication period of the mission until the guidance reports following, s.
 REPUBLISH_PERIOD = 1.0
 MAX_PUBLISH_ATTEMPTS = 20
@@ -120,26 +120,6 @@ def start_process(argv: List[str], log_path: str, env: Dict[str, str]) -> subpro
     with open(log_path, 'wb') as log:
         return subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log,
                                 stderr=subprocess.STDOUT, env=env, start_new_session=True)
-
-
-def stop_process(proc: subprocess.Popen, timeout: float = STOP_TIMEOUT) -> Optional[int]:
-    """Stop a child by PID: SIGINT, wait, then SIGKILL its process group."""
-    if proc.poll() is None:
-        try:
-            os.kill(proc.pid, signal.SIGINT)
-            proc.wait(timeout=timeout)
-        except (ProcessLookupError, subprocess.TimeoutExpired):
-            pass
-    if proc.poll() is None:
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        try:
-            proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            pass
-    return proc.returncode
 
 
 def _stats(values: Sequence[float]) -> Dict[str, Optional[float]]:
@@ -520,7 +500,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             outcome = {'completed': False, 'reason': f'error: {exc!r}'}
     finally:
         for proc in reversed(children):     # the simulator first: no lockstep timeouts
-            stop_process(proc)
+            processes.stop_process(proc)
         if run is not None:
             try:
                 run.close()

@@ -15,7 +15,6 @@ DDS stays on loopback: ``ros_env()`` refuses to hand out an environment that lac
 import importlib
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import tempfile
@@ -23,6 +22,7 @@ import time
 from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence
 
 import pytest
+from quatlos_ros import processes
 import yaml
 
 # The one `ros2 topic pub` line of the README (the lead pastes the same text there):
@@ -136,27 +136,8 @@ def read_log(proc: subprocess.Popen) -> str:
 
 
 def stop(proc: subprocess.Popen, timeout: float = 5.0) -> Optional[int]:
-    """
-    Stop a spawned process: SIGINT, wait ``timeout`` s, then SIGKILL its group.
-
-    Returns the exit code (negative for a signal).
-    """
-    if proc.poll() is None:
-        try:
-            os.kill(proc.pid, signal.SIGINT)
-        except ProcessLookupError:
-            pass
-        try:
-            proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            pass
-    if proc.poll() is None:
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        proc.wait(timeout=timeout)
-    return proc.returncode
+    """Stop a spawned process by PID (SIGINT, then SIGKILL); return its exit code."""
+    return processes.stop_process(proc, timeout)
 
 
 class ProcessSet:
