@@ -148,6 +148,16 @@ def _track_errors(position: Sequence[float], wp_from: Sequence[float],
     return c_v * a - s_v * rz, -s_h * rx + c_h * ry, s_v * a + c_v * rz
 
 
+def _angle_sum(c_a, s_a, c_b, s_b):
+    """Return (cos, sin) of a + b from those of a and b (addition formulae, MATH.md §5.2)."""
+    return c_a * c_b - s_a * s_b, s_a * c_b + c_a * s_b
+
+
+def _angle_difference(c_a, s_a, c_b, s_b):
+    """Return (cos, sin) of a - b from those of a and b (MATH.md §5.2)."""
+    return c_a * c_b + s_a * s_b, s_a * c_b - c_a * s_b
+
+
 def _direction_cos_sin(x: float, y: float, min_speed: float) -> Tuple[float, float]:
     """Return (cos, sin) of atan2(y, x); (1, 0) when hypot(x, y) < min_speed (MATH.md §4)."""
     speed = math.sqrt(x * x + y * y)
@@ -221,12 +231,11 @@ def horizontal(position: Sequence[float], wp_from: Sequence[float],
     # Lookahead angle phi = atan(-y_e / Delta_h) from its triangle (§5.1).
     d_h = math.sqrt(delta * delta + y_e * y_e)
     c_phi, s_phi = delta / d_h, -y_e / d_h
-    c_a = c_h * c_phi - s_h * s_phi          # pi_h + phi
-    s_a = s_h * c_phi + c_h * s_phi
+    c_a, s_a = _angle_sum(c_h, s_h, c_phi, s_phi)   # pi_h + phi
     beta = _NO_ANGLE
     if velocity is not None and compensate:
         c_b, s_b = _direction_cos_sin(float(velocity[0]), float(velocity[1]), min_speed)
-        c_a, s_a = c_a * c_b + s_a * s_b, s_a * c_b - c_a * s_b   # minus beta (§5.2)
+        c_a, s_a = _angle_difference(c_a, s_a, c_b, s_b)   # minus beta (§5.2)
         beta = (c_b, s_b)
     h_c, h_s = quat.half_angle(c_a, s_a)
     q = quat.normalize((h_c, 0.0, 0.0, h_s))
@@ -273,12 +282,11 @@ def vertical(position: Sequence[float], wp_from: Sequence[float],
     x_e, y_e, z_e = _track_errors(position, wp_from, c_h, s_h, c_v, s_v)
     d_v = math.sqrt(delta * delta + z_e * z_e)
     c_t, s_t = delta / d_v, z_e / d_v
-    c_b = c_v * c_t - s_v * s_t              # pi_v + vartheta
-    s_b = s_v * c_t + c_v * s_t
+    c_b, s_b = _angle_sum(c_v, s_v, c_t, s_t)   # pi_v + vartheta
     alpha = _NO_ANGLE
     if velocity is not None and compensate:
         c_al, s_al = _direction_cos_sin(float(velocity[0]), float(velocity[2]), min_speed)
-        c_b, s_b = c_b * c_al - s_b * s_al, s_b * c_al + c_b * s_al   # plus alpha
+        c_b, s_b = _angle_sum(c_b, s_b, c_al, s_al)   # plus alpha
         alpha = (c_al, s_al)
     q = quat.from_cos_sin(c_h, s_h, c_b, s_b)
     direction = (c_v * c_h, c_v * s_h, -s_v)
@@ -637,10 +645,8 @@ def coupled_batch(positions, wp_from, wp_to, lookahead_h: float, lookahead_v: fl
     c_phi, s_phi = delta_h / d_h, -y_e / d_h
     d_v = np.sqrt(delta_v * delta_v + z_e * z_e)
     c_t, s_t = delta_v / d_v, z_e / d_v
-    c_psi = c_h * c_phi - s_h * s_phi
-    s_psi = s_h * c_phi + c_h * s_phi
-    c_th = c_v * c_t - s_v * s_t
-    s_th = s_v * c_t + c_v * s_t
+    c_psi, s_psi = _angle_sum(c_h, s_h, c_phi, s_phi)   # pi_h + phi
+    c_th, s_th = _angle_sum(c_v, s_v, c_t, s_t)   # pi_v + vartheta
     if velocities is not None:
         vel = _as_rows(velocities, 'velocities')
         u, v, w = vel[..., 0], vel[..., 1], vel[..., 2]
@@ -653,10 +659,10 @@ def coupled_batch(positions, wp_from, wp_to, lookahead_h: float, lookahead_v: fl
                               -1.0, 1.0)
                 c_p = np.sqrt(1.0 - s_p * s_p)
             c_b, s_b = _batch_direction(u * c_p + w * s_p, v, min_speed)
-            c_psi, s_psi = c_psi * c_b + s_psi * s_b, s_psi * c_b - c_psi * s_b
+            c_psi, s_psi = _angle_difference(c_psi, s_psi, c_b, s_b)   # minus beta
         if compensate_angle_of_attack:
             c_al, s_al = _batch_direction(u, w, min_speed)
-            c_th, s_th = c_th * c_al - s_th * s_al, s_th * c_al + c_th * s_al
+            c_th, s_th = _angle_sum(c_th, s_th, c_al, s_al)   # plus alpha
     q = quat.from_cos_sin_batch(c_psi, s_psi, c_th, s_th)
     los = p0 + (x_e + delta_h)[..., None] * direction
     return LOSBatch(q, x_e, y_e, z_e, los)
@@ -686,12 +692,11 @@ def horizontal_batch(positions, wp_from, wp_to, lookahead: float, velocities=Non
         s_h = np.where(horizontal_seg, s_h, np.sin(psi))
     d_h = np.sqrt(delta * delta + y_e * y_e)
     c_phi, s_phi = delta / d_h, -y_e / d_h
-    c_psi = c_h * c_phi - s_h * s_phi
-    s_psi = s_h * c_phi + c_h * s_phi
+    c_psi, s_psi = _angle_sum(c_h, s_h, c_phi, s_phi)   # pi_h + phi
     if velocities is not None and compensate:
         vel = _as_rows(velocities, 'velocities')
         c_b, s_b = _batch_direction(vel[..., 0], vel[..., 1], min_speed)
-        c_psi, s_psi = c_psi * c_b + s_psi * s_b, s_psi * c_b - c_psi * s_b
+        c_psi, s_psi = _angle_difference(c_psi, s_psi, c_b, s_b)   # minus beta
     zeros = np.zeros_like(c_psi)
     q = quat.from_cos_sin_batch(c_psi, s_psi, np.ones_like(c_psi), zeros)
     direction = np.stack((c_h, s_h, zeros), axis=-1)
@@ -709,12 +714,11 @@ def vertical_batch(positions, wp_from, wp_to, lookahead: float, velocities=None,
         positions, wp_from, wp_to, attitudes)
     d_v = np.sqrt(delta * delta + z_e * z_e)
     c_t, s_t = delta / d_v, z_e / d_v
-    c_th = c_v * c_t - s_v * s_t
-    s_th = s_v * c_t + c_v * s_t
+    c_th, s_th = _angle_sum(c_v, s_v, c_t, s_t)   # pi_v + vartheta
     if velocities is not None and compensate:
         vel = _as_rows(velocities, 'velocities')
         c_al, s_al = _batch_direction(vel[..., 0], vel[..., 2], min_speed)
-        c_th, s_th = c_th * c_al - s_th * s_al, s_th * c_al + c_th * s_al
+        c_th, s_th = _angle_sum(c_th, s_th, c_al, s_al)   # plus alpha
     c_h, s_h, c_th = np.broadcast_arrays(c_h, s_h, c_th)
     q = quat.from_cos_sin_batch(c_h, s_h, c_th, s_th)
     los = p0 + (x_e + delta)[..., None] * direction
