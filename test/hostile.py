@@ -451,14 +451,21 @@ def guidance_parameter_cases(seed: Any, count: int) -> List[ParameterCase]:
     Return ``count`` invalid parameter updates for ``guidance_node``.
 
     Classes: non-positive / NaN / infinite lookaheads and radius, unknown enumeration
-    values, wrong types, odometry timeouts that are not positive finite numbers, and
-    atomic mixtures of one valid with one invalid value (all must be refused).
+    values, wrong types, odometry timeouts that are not positive finite numbers, gains,
+    bounds and radii of the laws (issue 11) that are negative or not finite, and atomic
+    mixtures of one valid with one invalid value (all must be refused).
     """
     rng = rng_for(seed)
     distances = ('lookahead_horizontal', 'lookahead_vertical', 'acceptance_radius')
+    positive = ('alos_max_estimate', 'alos_projection_margin', 'max_integration_step',
+                'lookahead_horizontal_min', 'lookahead_vertical_min')
+    non_negative = ('ilos_kappa_horizontal', 'ilos_kappa_vertical', 'alos_gamma_horizontal',
+                    'alos_gamma_vertical', 'lookahead_horizontal_decay',
+                    'lookahead_vertical_decay', 'turn_radius', 'command_filter_bandwidth')
     enums = {'mode': ('coupled', 'horizontal', 'vertical'),
              'end_behavior': ('stop', 'extrapolate'),
-             'representation': ('quaternion', 'euler')}
+             'representation': ('quaternion', 'euler'),
+             'law': ('los', 'ilos', 'alos')}
     bools = ('compensate_sideslip', 'compensate_angle_of_attack',
              'start_from_current_position')
     unknown = ('', 'COUPLED', 'Coupled', 'coupled ', 'lateral', 'none', 'nan', 'stop',
@@ -488,6 +495,13 @@ def guidance_parameter_cases(seed: Any, count: int) -> List[ParameterCase]:
     def bad_timeout():
         return ParameterCase('bad_timeout', (('odom_timeout', rng.choice(_BAD_DISTANCES)),))
 
+    def bad_gain():
+        if rng.randrange(2):
+            return ParameterCase('bad_gain', ((rng.choice(positive),
+                                               rng.choice(_BAD_DISTANCES)),))
+        return ParameterCase('bad_gain', ((rng.choice(non_negative),
+                                           rng.choice(_BAD_GAINS[:5] + (-1e300,))),))
+
     def mixed():
         good = rng.choice(distances[:2])
         return ParameterCase('valid_with_invalid', (
@@ -499,7 +513,7 @@ def guidance_parameter_cases(seed: Any, count: int) -> List[ParameterCase]:
             ('lookahead', 'Mode', 'acceptance radius', 'lookahead_horizontal ')), 5.0),))
 
     makers = [bad_distance, bad_distance, unknown_enum, wrong_type, bad_timeout, mixed,
-              undeclared]
+              undeclared, bad_gain]
     return [makers[i % len(makers)]() for i in range(count)]
 
 
@@ -518,6 +532,8 @@ SIMULATOR_BAD_VALUES = {
     'trajectory_period': (0.0, -1.0, NAN),
     'world_frame': ('', 1, [1.0]),
     'body_frame': ('', 2.0),
+    'plant': ('remus600', '', 1.0),                                  # read-only at run time
+    'odometry_velocity': ('', 'dvl', 'Ground', 1.0, True),
 }
 """Invalid values per simulator parameter (docs/DESIGN.md names plus the node's own)."""
 
@@ -542,7 +558,9 @@ def simulator_parameter_cases(seed: Any, count: int,
     table = dict(SIMULATOR_BAD_VALUES)
     current = declared if isinstance(declared, dict) else {}
     for name in declared or ():
-        if name.startswith('autopilot.'):
+        if name.startswith('actuators.'):
+            table[name] = _BAD_GAINS
+        elif name.startswith('autopilot.'):
             is_bool = isinstance(current.get(name), bool)
             table[name] = _WRONG_TYPES_FOR_BOOL if is_bool else _BAD_GAINS
     if declared is not None:

@@ -32,7 +32,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 from quatlos_ros.guidance import quaternion as quat  # noqa: E402, I100
-from quatlos_ros.guidance.guidance import Guidance, GuidanceConfig  # noqa: E402
+from quatlos_ros.guidance.guidance import Guidance  # noqa: E402
 from quatlos_ros.ros import conversions as conv  # noqa: E402
 from quatlos_ros.ros import diagnostics as diag  # noqa: E402
 from quatlos_ros.ros import guidance_node  # noqa: E402
@@ -122,7 +122,8 @@ def test_enu_odometry_and_path_give_the_enu_desired_attitude_end_to_end(harness)
                        atol=1e-12)
     h.path_pub.publish(conv.waypoints_to_path(enu_mission['waypoints'].tolist(), ENU_FRAME))
     assert h.wait(lambda: h.guidance_value(diag.GUIDANCE_ACCEPTED_PATHS) == '1')
-    oracle = Guidance(GuidanceConfig())
+    # The library in NED with the node's settings (those of the ENU parameter file).
+    oracle = Guidance(h.node._guidance.config)
     oracle.set_path(ned_mission['waypoints'])
     worst = 0.0
     for k, (p, v, q) in enumerate(_states(5, ned_mission['waypoints'][0])):
@@ -134,7 +135,7 @@ def test_enu_odometry_and_path_give_the_enu_desired_attitude_end_to_end(harness)
         assert h.wait(lambda: len(h.attitudes) > n and len(h.errors) > n - 1)
         answer = h.attitudes[-1]
         assert answer.header.stamp == stamp and answer.header.frame_id == ENU_FRAME
-        want = oracle.step(p, v, q)
+        want = oracle.step(p, v, q, stamp.sec + 1e-9 * stamp.nanosec)
         got = conv.msg_to_quaternion(answer.quaternion)
         worst = max(worst, angle_between(attitude_to_ned(got), want.quaternion))
     assert worst < 1e-12, worst

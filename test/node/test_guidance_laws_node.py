@@ -38,20 +38,24 @@ DEFAULTS = GuidanceConfig()
 LINE = [[0.0, 0.0, 5.0], [400.0, 0.0, 5.0]]
 ATTITUDE = quat.from_yaw_pitch(0.05, 0.02)
 VELOCITY = (1.5, 0.0, 0.0)
-#: A valid value other than the default, per setting: each must go live when set.
-CHANGES = {
-    'mode': 'horizontal', 'lookahead_horizontal': 6.5, 'lookahead_vertical': 5.5,
-    'acceptance_radius': 2.5, 'compensate_sideslip': False,
-    'compensate_angle_of_attack': False, 'end_behavior': 'extrapolate',
-    'start_from_current_position': True, 'select_segment_by_projection': False,
-    'representation': 'euler', 'min_speed': 0.2, 'law': 'alos',
-    'ilos_kappa_horizontal': 0.4, 'ilos_kappa_vertical': 0.3,
-    'alos_gamma_horizontal': 0.01, 'alos_gamma_vertical': 0.02,
-    'alos_max_estimate': 0.5, 'alos_projection_margin': 0.05, 'max_integration_step': 0.5,
-    'lookahead_horizontal_min': 3.0, 'lookahead_vertical_min': 2.0,
-    'lookahead_horizontal_decay': 0.05, 'lookahead_vertical_decay': 0.1,
-    'turn_radius': 7.0, 'command_filter_bandwidth': 0.8,
+#: Two valid values per setting: the first that is not the default must go live when set.
+CHOICES = {
+    'mode': ('horizontal', 'vertical'), 'lookahead_horizontal': (6.5, 9.5),
+    'lookahead_vertical': (5.5, 9.0), 'acceptance_radius': (2.5, 4.0),
+    'compensate_sideslip': (False, True), 'compensate_angle_of_attack': (False, True),
+    'end_behavior': ('extrapolate', 'stop'), 'start_from_current_position': (True, False),
+    'select_segment_by_projection': (False, True), 'representation': ('euler', 'quaternion'),
+    'min_speed': (0.2, 0.1), 'law': ('alos', 'ilos'),
+    'ilos_kappa_horizontal': (0.4, 0.6), 'ilos_kappa_vertical': (0.3, 0.5),
+    'alos_gamma_horizontal': (0.01, 0.02), 'alos_gamma_vertical': (0.02, 0.03),
+    'alos_max_estimate': (0.5, 0.4), 'alos_projection_margin': (0.05, 0.08),
+    'max_integration_step': (0.5, 0.25), 'lookahead_horizontal_min': (3.0, 2.5),
+    'lookahead_vertical_min': (2.0, 3.5), 'lookahead_horizontal_decay': (0.05, 0.1),
+    'lookahead_vertical_decay': (0.1, 0.2), 'turn_radius': (7.0, 12.0),
+    'command_filter_bandwidth': (0.8, 1.2),
 }
+CHANGES = {name: next(v for v in values if v != getattr(DEFAULTS, name))
+           for name, values in CHOICES.items()}
 #: Invalid values of the settings of issue 11, each refused with a reason naming it.
 REFUSED = [
     ('law', 'pid'), ('law', 1.0),
@@ -112,9 +116,8 @@ def _held_off_the_line(n, start=0.0, offset=(2.0, 1.0)):
 # --------------------------------------------------------------- parameters
 
 def test_every_setting_has_a_valid_change_listed_here():
-    assert set(CHANGES) == set(GuidanceConfig.field_names())
-    for name, value in CHANGES.items():
-        assert value != getattr(DEFAULTS, name), name
+    assert set(CHOICES) == set(GuidanceConfig.field_names())
+    assert GuidanceConfig(**CHANGES).validate() == []
 
 
 def test_every_setting_goes_live_on_a_parameter_update(make_harness):

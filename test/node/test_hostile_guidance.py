@@ -30,7 +30,8 @@ from rclpy.serialization import deserialize_message  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 import ros_testing  # noqa: E402
 
-from quatlos_ros.guidance import los  # noqa: E402, I100
+from quatlos_ros.guidance import GuidanceConfig  # noqa: E402, I100
+from quatlos_ros.guidance import los  # noqa: E402
 from quatlos_ros.ros import diagnostics as diag  # noqa: E402
 from quatlos_ros.ros import guidance_node  # noqa: E402
 
@@ -66,9 +67,12 @@ def _record(key: str, value) -> None:
 
 
 def _make_guidance(overrides=()):
+    # The memoryless law without the command filter: each answer is the oracle's law of
+    # its own sample, whatever the library's default law.
     params = [Parameter('lookahead_horizontal', value=LOOKAHEAD),
               Parameter('lookahead_vertical', value=LOOKAHEAD),
               Parameter('acceptance_radius', value=RADIUS),
+              Parameter('law', value='los'), Parameter('command_filter_bandwidth', value=0.0),
               Parameter('odom_timeout', value=600.0)]
     params += [Parameter(k, value=v) for k, v in overrides]
 
@@ -88,8 +92,11 @@ def harness():
 
 def _oracle(sample: hostile.OdometrySample, wp_from, wp_to):
     """Return the expected desired attitude: the coupled law on the first segment."""
+    d = GuidanceConfig()     # the node's compensation settings: the defaults
     return los.coupled(sample.position, wp_from, wp_to, LOOKAHEAD, LOOKAHEAD,
-                       sample.linear, hostile.normalized(sample.orientation)).quaternion
+                       sample.linear, hostile.normalized(sample.orientation),
+                       min_speed=d.min_speed, compensate_sideslip=d.compensate_sideslip,
+                       compensate_angle_of_attack=d.compensate_angle_of_attack).quaternion
 
 
 def _assert_answer(answer: QuaternionStamped, sample: hostile.OdometrySample, wp_from, wp_to):
@@ -384,7 +391,8 @@ def test_hostile_paths_and_odometry_into_the_real_process(procs):
     node = procs.add(hostile.spawn_node_process(
         'guidance_node', params={'lookahead_horizontal': LOOKAHEAD,
                                  'lookahead_vertical': LOOKAHEAD,
-                                 'acceptance_radius': RADIUS, 'odom_timeout': 600.0}))
+                                 'acceptance_radius': RADIUS, 'odom_timeout': 600.0,
+                                 'law': 'los', 'command_filter_bandwidth': 0.0}))
     h = hostile.Harness(lambda ctx: rclpy.create_node('hostile_observer', context=ctx),
                         QuaternionStamped, 'desired_attitude')
     try:

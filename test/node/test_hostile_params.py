@@ -32,7 +32,8 @@ from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.parameter import parameter_value_to_python  # noqa: E402
 import ros_testing  # noqa: E402
 
-from quatlos_ros.guidance import los  # noqa: E402, I100
+from quatlos_ros.guidance import GuidanceConfig  # noqa: E402, I100
+from quatlos_ros.guidance import los  # noqa: E402
 from quatlos_ros.ros import diagnostics as diag  # noqa: E402
 from quatlos_ros.ros import guidance_node  # noqa: E402
 from quatlos_ros.ros.simulator_node import SimulatorNode  # noqa: E402
@@ -134,11 +135,12 @@ def _record(key, value):
 
 def test_invalid_guidance_parameters_are_refused_and_old_values_kept():
     """>= 100 invalid updates to guidance: each refused with a reason; law unchanged."""
-    lookahead = 8.0
+    d = GuidanceConfig()           # the node's settings: the defaults, but a memoryless law
 
     def make(context):
         return guidance_node.GuidanceNode(context=context, parameter_overrides=[
-            Parameter('odom_timeout', value=600.0)])
+            Parameter('odom_timeout', value=600.0), Parameter('law', value='los'),
+            Parameter('command_filter_bandwidth', value=0.0)])
     h = hostile.Harness(make, QuaternionStamped, 'desired_attitude')
     try:
         client = ParamClient(h, 'guidance')
@@ -164,8 +166,11 @@ def test_invalid_guidance_parameters_are_refused_and_old_values_kept():
             odom.publish(hostile.odometry_message(sample))
             assert h.spin_until(lambda: len(h.answers) == k + 1, 5.0)
             q = h.answers[-1].quaternion
-            want = los.coupled(sample.position, path[0], path[1], lookahead, lookahead,
-                               sample.linear, hostile.normalized(sample.orientation))
+            want = los.coupled(sample.position, path[0], path[1], d.lookahead_horizontal,
+                               d.lookahead_vertical, sample.linear,
+                               hostile.normalized(sample.orientation), min_speed=d.min_speed,
+                               compensate_sideslip=d.compensate_sideslip,
+                               compensate_angle_of_attack=d.compensate_angle_of_attack)
             assert max(abs(a - b) for a, b in zip((q.w, q.x, q.y, q.z),
                                                   want.quaternion)) < 1e-9
     finally:

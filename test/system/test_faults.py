@@ -33,7 +33,9 @@ from nav_msgs.msg import Path  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 import ros_testing  # noqa: E402
 
-from quatlos_ros.guidance import los  # noqa: E402, I100
+from quatlos_ros.guidance import Guidance  # noqa: E402, I100
+from quatlos_ros.guidance import GuidanceConfig  # noqa: E402
+from quatlos_ros.guidance import los  # noqa: E402
 from quatlos_ros.guidance.path import PathManager  # noqa: E402
 from quatlos_ros.ros import diagnostics as diag  # noqa: E402
 from quatlos_ros.ros import guidance_node  # noqa: E402
@@ -56,8 +58,9 @@ U_START = [45.0, 5.0, 3.0, 0.0, math.pi / 2, 1.5, 0.0, 0.0, 0.0, 0.0]
 U_RTF = 4.0
 # Straight-ish mission for the simulator faults.
 L_PATH = [[0.0, 0.0, 2.0], [40.0, 0.0, 4.0], [40.0, 40.0, 4.0]]
-GUIDANCE_PARAMS = {'odom_timeout': ODOM_TIMEOUT, 'lookahead_horizontal': LOOKAHEAD,
-                   'lookahead_vertical': LOOKAHEAD, 'acceptance_radius': RADIUS}
+GUIDANCE_CONFIG = {'lookahead_horizontal': LOOKAHEAD, 'lookahead_vertical': LOOKAHEAD,
+                   'acceptance_radius': RADIUS}
+GUIDANCE_PARAMS = dict(GUIDANCE_CONFIG, odom_timeout=ODOM_TIMEOUT)
 
 
 def _record(key: str, value) -> None:
@@ -128,6 +131,26 @@ def observer():
 def _position(msg: Odometry):
     p = msg.pose.pose.position
     return (p.x, p.y, p.z)
+
+
+def _compensation() -> dict:
+    """Return the law's compensation settings as the node has them (its defaults)."""
+    cfg = GuidanceConfig(**GUIDANCE_CONFIG)
+    return {'min_speed': cfg.min_speed, 'compensate_sideslip': cfg.compensate_sideslip,
+            'compensate_angle_of_attack': cfg.compensate_angle_of_attack}
+
+
+def _on_the_leg(position, segment: int) -> bool:
+    """
+    Return whether the node's guidance, at ``position``, follows ``segment`` itself.
+
+    The library with the node's settings (a fillet of the default turn radius makes the
+    law follow the arc's tangent near a corner, MATH.md §9.3, not the leg).
+    """
+    guidance = Guidance(GuidanceConfig(**GUIDANCE_CONFIG))
+    guidance.set_path(U_PATH, position)
+    out = guidance.step(position)
+    return out.segment == segment and not out.turning
 
 
 def _start_mission(procs, observer, path, sim_time: bool):
@@ -237,9 +260,12 @@ def test_guidance_killed_and_restarted_resumes_on_the_projected_segment(procs, o
     assert observer.last().get(diag.GUIDANCE_ACCEPTED_PATHS) == '1'
     assert observer.state() == 'following'
 
-    # Fly to the third leg (segment 2), then kill the guidance node.
+    # Fly to the straight part of the third leg (segment 2: past its corner's fillet,
+    # where the law follows the leg itself), then kill the guidance node.
     assert observer.wait(lambda: observer.last().get(diag.GUIDANCE_ACTIVE_SEGMENT) == '2', 60.0), (
         observer.last())
+    assert observer.wait(lambda: _on_the_leg(_position(observer.odometry[-1][1]), 2), 30.0), (
+        _position(observer.odometry[-1][1]))
     observer.wait(lambda: False, 0.3)
     os.kill(guid.pid, signal.SIGKILL)
     t_kill = time.monotonic()
@@ -280,7 +306,8 @@ def test_guidance_killed_and_restarted_resumes_on_the_projected_segment(procs, o
     v = odom.twist.twist.linear
     o = odom.pose.pose.orientation
     want = los.coupled(_position(odom), U_PATH[2], U_PATH[3], LOOKAHEAD, LOOKAHEAD,
-                       (v.x, v.y, v.z), hostile.normalized((o.w, o.x, o.y, o.z))).quaternion
+                       (v.x, v.y, v.z), hostile.normalized((o.w, o.x, o.y, o.z)),
+                       **_compensation()).quaternion
     q = first.quaternion
     result = {'kill_to_restart_s': round(t_restart - t_kill, 3),
               'restart_to_node_has_odometry_s': round(t_odom - t_restart, 3),
@@ -315,7 +342,7 @@ def test_path_given_before_any_odometry_starts_on_the_projected_segment():
         assert h.spin_until(lambda: bool(h.answers), 5.0)
         q = h.answers[0].quaternion
         want = los.coupled(position, U_PATH[2], U_PATH[3], LOOKAHEAD, LOOKAHEAD,
-                           sample.linear, sample.orientation).quaternion
+                           sample.linear, sample.orientation, **_compensation()).quaternion
         assert max(abs(a - b) for a, b in zip((q.w, q.x, q.y, q.z), want)) < 1e-9, (
             f'answered with segment {(h.status(DIAG) or {}).get(diag.GUIDANCE_ACTIVE_SEGMENT)}'
             "'s law")

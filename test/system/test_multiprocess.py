@@ -4,15 +4,16 @@ Multi-process tests: ``guidance_node`` + ``simulator_node`` as real processes ov
 The console scripts run as subprocesses (installed non-editably: ``python -m pip install
 --no-deps --force-reinstall .``); the mission is the README's ``ros2 topic pub --once``
 line turned into a nav_msgs/Path and published the way ``ros2 topic pub`` does. Every
-assertion is taken from the odometry stream, against an oracle written here: the
-vehicle's track errors relative to each leg of the path (MATH.md §2) and the
-waypoint-switching rule (MATH.md §6), re-implemented independently of the library.
+assertion is taken from the odometry stream, against the path flown as the library draws
+it for the nodes' settings (``Guidance.flown_path()``: the waypoints, each corner rounded
+by its fillet when ``turn_radius`` > 0, MATH.md §9.2; :mod:`flown_path`): the vehicle
+passes every corner's point of that path within the acceptance radius, and on the
+straight part of each leg its offsets from the path stay within the steady bound.
 
 The simulators run in lockstep, without /clock (several vehicles and test runs share
 one domain; a second /clock publisher would confuse ``use_sim_time`` nodes).
 """
 
-import math
 import os
 import signal
 import time
@@ -29,12 +30,14 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
 
-from quatlos_ros.ros import conversions  # noqa: E402, I100
+import flown_path  # noqa: E402, I100
+from quatlos_ros.guidance import GuidanceConfig  # noqa: E402, I100
+from quatlos_ros.ros import conversions  # noqa: E402
 import ros_testing  # noqa: E402, I100
 from ros_testing import publish_once, read_log, readme_path_message  # noqa: E402
 from ros_testing import readme_waypoints, wait_for  # noqa: E402
 
-ACCEPTANCE_RADIUS = 3.0          # the guidance default (m)
+ACCEPTANCE_RADIUS = GuidanceConfig().acceptance_radius   # the guidance default (m)
 STEADY_ALONG_TRACK = 30.0        # m into a leg (about 4 lookaheads: a 90 deg turn has settled)
 STEADY_LIMIT = 0.5               # m, the vehicle issue's steady |y_e| (and |z_e|) bound
 LOCKSTEP_PARAMS = {'lockstep': True, 'lockstep_timeout': 1.0, 'publish_clock': False}
@@ -107,39 +110,9 @@ class OdomLog:
                 np.asarray([position[s] for s in stamps], dtype=float).reshape(-1, 3))
 
 
-def leg_errors(positions, waypoints, radius=ACCEPTANCE_RADIUS):
-    """
-    Follow the legs like the guidance should and return per-sample track errors.
-
-    Oracle (MATH.md §2, §6): leg k is active until the vehicle is within ``radius`` of
-    waypoint k+1 or its along-track distance reaches the leg length minus ``radius``.
-    Returns (leg (N,), along (N,), cross (N,), vertical (N,), legs_completed).
-    """
-    wp = np.asarray(waypoints, dtype=float)
-    k = 0
-    legs, along, cross, vert = [], [], [], []
-    for p in np.asarray(positions, dtype=float):
-        while k < len(wp) - 1:
-            d = wp[k + 1] - wp[k]
-            length = np.linalg.norm(d)
-            x_e = float(np.dot(p - wp[k], d) / length)
-            if np.linalg.norm(wp[k + 1] - p) <= radius or x_e >= length - radius:
-                k += 1
-                continue
-            break
-        if k >= len(wp) - 1:
-            break
-        a, b = wp[k], wp[k + 1]
-        d = b - a
-        pi_h = math.atan2(d[1], d[0])
-        pi_v = math.atan2(-d[2], math.hypot(d[0], d[1]))
-        r = p - a
-        a_h = math.cos(pi_h) * r[0] + math.sin(pi_h) * r[1]
-        legs.append(k)
-        along.append(math.cos(pi_v) * a_h - math.sin(pi_v) * r[2])
-        cross.append(-math.sin(pi_h) * r[0] + math.cos(pi_h) * r[1])
-        vert.append(math.sin(pi_v) * a_h + math.cos(pi_v) * r[2])
-    return (np.asarray(legs), np.asarray(along), np.asarray(cross), np.asarray(vert), k)
+def flown(waypoints):
+    """Return the path flown by guidance_node at its defaults (the nodes run with them)."""
+    return flown_path.flown_path(waypoints, GuidanceConfig())
 
 
 def start_vehicle(procs, namespace=None, extra_sim_params=None):  # noqa: F811
@@ -193,6 +166,7 @@ def finished_check(log, waypoints):
     wp = np.asarray(waypoints, dtype=float)
     d = wp[-1] - wp[-2]
     length = float(np.linalg.norm(d))
+    points = flown_path.pass_points(waypoints, flown(waypoints))
     state = {'done': False, 'checked': None}
 
     def done():
@@ -208,23 +182,25 @@ def finished_check(log, waypoints):
         near_end = (np.linalg.norm(wp[-1] - p) <= ACCEPTANCE_RADIUS
                     or np.dot(p - wp[-2], d) / length >= length - ACCEPTANCE_RADIUS)
         if near_end:
-            state['done'] = leg_errors(log.track()[1], waypoints)[4] >= len(wp) - 1
+            closest = flown_path.closest_approaches(log.track()[1], points)
+            state['done'] = bool(np.all(closest <= ACCEPTANCE_RADIUS))
         return state['done']
     return done
 
 
 def assert_followed(log, waypoints, label=''):
-    """Assert every waypoint was reached and the steady leg errors stay within limits."""
+    """Assert every corner of the path flown was passed and the steady errors are small."""
     t, pos = log.track()
-    legs, along, cross, vert, completed = leg_errors(pos, waypoints)
-    assert completed == len(waypoints) - 1, f'{label}: only {completed} legs completed'
-    wp = np.asarray(waypoints)
-    closest = np.linalg.norm(pos[None, :, :] - wp[1:, None, :], axis=2).min(axis=1)
+    path = flown(waypoints)
+    closest = flown_path.closest_approaches(pos, flown_path.pass_points(waypoints, path))
     assert np.all(closest <= ACCEPTANCE_RADIUS), f'{label}: closest approaches {closest}'
-    steady = along >= STEADY_ALONG_TRACK
+    # Steady: on the straight part of a leg, 30 m past its start (a turn has settled) and
+    # short of its end by the acceptance radius (where a sharp corner's turn begins).
+    e = flown_path.path_errors(pos, path)
+    steady = e.straight & (e.along >= STEADY_ALONG_TRACK) & (e.remaining >= ACCEPTANCE_RADIUS)
     assert steady.sum() > 50, f'{label}: too few steady samples'
-    worst_cross = float(np.max(np.abs(cross[steady])))
-    worst_vert = float(np.max(np.abs(vert[steady])))
+    worst_cross = float(np.max(np.abs(e.cross[steady])))
+    worst_vert = float(np.max(np.abs(e.vertical[steady])))
     assert worst_cross < STEADY_LIMIT, f'{label}: steady |y_e| up to {worst_cross:.3f} m'
     assert worst_vert < STEADY_LIMIT, f'{label}: steady |z_e| up to {worst_vert:.3f} m'
     return worst_cross, worst_vert

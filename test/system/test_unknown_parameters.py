@@ -12,7 +12,8 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 
-import ros_testing  # noqa: E402, I100 (after the importorskip)
+from quatlos_ros.guidance import GuidanceConfig  # noqa: E402, I100 (after importorskip)
+import ros_testing  # noqa: E402, I100
 
 pytestmark = pytest.mark.multiprocess
 
@@ -50,7 +51,9 @@ def test_guidance_warns_about_a_mistyped_key_and_applies_the_others(procs, tmp_p
     assert "'lookahead_horizantal'" in warning
     assert "did you mean 'lookahead_horizontal'" in warning
     ready = next(ln for ln in log.splitlines() if 'guidance ready' in ln)
-    assert 'lookahead 8/8 m' in ready and 'acceptance radius 2 m' in ready, ready
+    d = GuidanceConfig()      # the defaults, for the keys the file does not set
+    assert f'lookahead {d.lookahead_horizontal:g}/{d.lookahead_vertical:g} m' in ready, ready
+    assert 'acceptance radius 2 m' in ready, ready
 
 
 def test_simulator_warns_about_the_old_current_name_and_runs(procs, tmp_path):
