@@ -110,10 +110,10 @@ class GuidanceConfig:
     representation: str = 'quaternion'
     min_speed: float = los.DEFAULT_MIN_SPEED
     law: str = 'los'
-    ilos_kappa_horizontal: float = 0.25
-    ilos_kappa_vertical: float = 0.25
-    alos_gamma_horizontal: float = 0.004
-    alos_gamma_vertical: float = 0.004
+    ilos_kappa_horizontal: float = 0.38
+    ilos_kappa_vertical: float = 0.38
+    alos_gamma_horizontal: float = 0.006
+    alos_gamma_vertical: float = 0.006
     alos_max_estimate: float = 0.35
     alos_projection_margin: float = 0.02
     max_integration_step: float = 1.0
@@ -305,15 +305,11 @@ class Guidance:
         reasons = config.validate()
         if reasons:
             raise ValueError('; '.join(reasons))
-        old_radius = self._path.acceptance_radius
-        # The radius is checked against the current path's shortest segment (MATH.md §6).
+        # The radius is checked against the current path's shortest segment (MATH.md §6);
+        # the other two cannot fail once validate() has passed.
         self._path.acceptance_radius = config.acceptance_radius
-        try:
-            self._path.end_behavior = config.end_behavior
-            self._path.planar = config.mode == 'horizontal'
-        except ValueError:
-            self._path.acceptance_radius = old_radius
-            raise
+        self._path.end_behavior = config.end_behavior
+        self._path.planar = config.mode == 'horizontal'
         self._path.turn_radius = config.turn_radius
         self._estimator.configure(_gains(config))
         self._apply(config)

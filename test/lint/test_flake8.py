@@ -20,7 +20,8 @@ import pytest
 
 # The package's own sources and launch files; build/ and install/ trees hold copies.
 _ROOT = Path(paths.REPO)
-PATHS = [str(_ROOT / p) for p in ('quatlos_ros', 'test', 'bench', 'launch', 'setup.py')]
+PATHS = [str(_ROOT / p)
+         for p in ('quatlos_ros', 'test', 'bench', 'launch', 'mutation', 'setup.py')]
 
 
 @pytest.mark.flake8

@@ -7,7 +7,7 @@ switching, measuring and completing on them.
 
 import math
 
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 import numpy as np
 import pytest
 
@@ -87,6 +87,7 @@ def test_no_fillet_with_a_zero_turn_radius_or_at_the_ends():
 
 @settings(max_examples=300, deadline=None)
 @given(st.floats(-100.0, 160.0), st.floats(-100.0, 160.0), st.sampled_from([1.0, -1.0]))
+@example(40.0, -11.0, -1.0)       # past the exit radius: the foot is the exit point
 def test_the_foot_is_the_closest_arc_point_and_the_tangent_is_the_arcs(px, py, side):
     points = _corner(side * math.pi / 2.0)
     f = fillets.build(points, 10.0)
