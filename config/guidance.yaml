@@ -25,11 +25,11 @@
       law: los
       # ILOS integral gains kappa_h, kappa_v [m/s], >= 0 (0: no integral action);
       # kappa ~ gamma * Delta^2 gives the same response as ALOS (MATH.md §8.6)
-      ilos_kappa_horizontal: 0.25
-      ilos_kappa_vertical: 0.25
+      ilos_kappa_horizontal: 0.38
+      ilos_kappa_vertical: 0.38
       # ALOS adaptation gains gamma_h, gamma_v [1/(m s)], >= 0 (0: no adaptation)
-      alos_gamma_horizontal: 0.004
-      alos_gamma_vertical: 0.004
+      alos_gamma_horizontal: 0.006
+      alos_gamma_vertical: 0.006
       # ALOS projection: |beta_hat|, |alpha_hat| <= M + epsilon [rad], M + epsilon < pi/2
       alos_max_estimate: 0.35
       alos_projection_margin: 0.02
@@ -43,7 +43,7 @@
       lookahead_horizontal_decay: 0.0
       lookahead_vertical_decay: 0.0
       # Corner fillets of this radius [m], >= 0 (0: sharp corners), MATH.md §9.2
-      turn_radius: 0.0
+      turn_radius: 10.0
       # Low-pass filter on the desired attitude, bandwidth [rad/s], >= 0 (0: off)
       command_filter_bandwidth: 0.0
       # After the last waypoint: stop (hold last course, level) | extrapolate

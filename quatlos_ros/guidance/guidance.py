@@ -121,7 +121,7 @@ class GuidanceConfig:
     lookahead_vertical_min: float = 4.0
     lookahead_horizontal_decay: float = 0.0
     lookahead_vertical_decay: float = 0.0
-    turn_radius: float = 0.0
+    turn_radius: float = 10.0
     command_filter_bandwidth: float = 0.0
 
     def validate(self) -> List[str]:

@@ -234,11 +234,16 @@ def test_extrapolate_past_a_diving_last_segment_keeps_diving_and_steering_to_it(
 
 
 def test_field_names_are_the_settings_in_declaration_order():
+    # guidance_node declares one parameter per name, in this order (docs/DESIGN.md).
     assert GuidanceConfig.field_names() == (
         'mode', 'lookahead_horizontal', 'lookahead_vertical', 'acceptance_radius',
         'compensate_sideslip', 'compensate_angle_of_attack', 'end_behavior',
         'start_from_current_position', 'select_segment_by_projection', 'representation',
-        'min_speed')
+        'min_speed', 'law', 'ilos_kappa_horizontal', 'ilos_kappa_vertical',
+        'alos_gamma_horizontal', 'alos_gamma_vertical', 'alos_max_estimate',
+        'alos_projection_margin', 'max_integration_step', 'lookahead_horizontal_min',
+        'lookahead_vertical_min', 'lookahead_horizontal_decay', 'lookahead_vertical_decay',
+        'turn_radius', 'command_filter_bandwidth')
 
 
 def test_small_positive_distances_and_zero_min_speed_are_valid():
@@ -265,16 +270,18 @@ def test_horizontal_mode_switches_on_horizontal_geometry_from_the_start_and_afte
     # 1.5 m short of p_1 in x, y but 20 m above it: planar switching only.
     dive = [[0.0, 0.0, 0.0], [20.0, 0.0, 20.0], [20.0, 20.0, 20.0]]
     position = (18.5, 0.0, 0.0)
-    horizontal = Guidance(GuidanceConfig(mode='horizontal', acceptance_radius=2.0))
-    coupled = Guidance(GuidanceConfig(mode='coupled', acceptance_radius=2.0))
+    # Sharp corners: the switching rule of MATH.md §6 itself, no fillet.
+    horizontal = Guidance(GuidanceConfig(mode='horizontal', acceptance_radius=2.0,
+                                         turn_radius=0.0))
+    coupled = Guidance(GuidanceConfig(mode='coupled', acceptance_radius=2.0, turn_radius=0.0))
     for g in (horizontal, coupled):
         g.set_path(dive, position=(0.0, 0.0, 0.0))
     assert horizontal.step(position).segment == 1
     assert coupled.step(position).segment == 0
-    coupled.configure(GuidanceConfig(mode='horizontal', acceptance_radius=2.0))
+    coupled.configure(GuidanceConfig(mode='horizontal', acceptance_radius=2.0, turn_radius=0.0))
     assert coupled.step(position).segment == 1
     horizontal.reset()
-    horizontal.configure(GuidanceConfig(mode='vertical', acceptance_radius=2.0))
+    horizontal.configure(GuidanceConfig(mode='vertical', acceptance_radius=2.0, turn_radius=0.0))
     horizontal.set_path(dive, position=(0.0, 0.0, 0.0))
     assert horizontal.step(position).segment == 0
 
@@ -307,7 +314,7 @@ def test_a_path_given_with_a_position_is_never_anchored_again():
 
 
 def test_step_reports_the_path_state_with_the_command():
-    g = Guidance(GuidanceConfig(acceptance_radius=2.0))
+    g = Guidance(GuidanceConfig(acceptance_radius=2.0, turn_radius=0.0))     # a sharp corner
     g.set_path(PATH, position=(0.0, 0.0, 0.0))
     position = (99.0, 1.0, 10.0)             # abreast of p_1: switches onto segment 1
     out = g.step(position)

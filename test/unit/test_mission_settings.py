@@ -163,7 +163,7 @@ def _first_pitch_command(delta, default_delta):
 
 
 def _turn_radius(r, fly):
-    # fillets keep close to the path where the default sharp corners overshoot
+    # fillets keep close to the path where sharp corners overshoot
     assert r.max_cross_track_error < 1.5
     assert fly().max_cross_track_error > 3.0
 
@@ -265,7 +265,8 @@ FIELD_CASES = {
                                  RunSettings(max_duration=90.0, stop_on_complete=False),
                                  _first_pitch_command(_lookahead(16.0, 4.0, 0.05, 10.0), 16.0),
                                  {'lookahead_vertical': 16.0}),
-    'turn_radius': (10.0, SQUARE, VehicleSetup(), RunSettings(), _turn_radius),
+    'turn_radius': (10.0, SQUARE, VehicleSetup(), RunSettings(), _turn_radius,
+                    {'turn_radius': 0.0}),
     'command_filter_bandwidth': (0.2, SQUARE, VehicleSetup(), RunSettings(),
                                  _command_filter_bandwidth, {'turn_radius': 0.0}),
 }
