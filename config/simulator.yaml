@@ -30,7 +30,7 @@
     publish_clock: false        # true: /clock carries simulation time (use_sim_time:=true)
     trajectory_length: 1000     # poses kept in sim/trajectory
     trajectory_period: 1.0      # s of simulation time between trail poses
-    # Autopilot (quatlos_ros.sim.autopilot.AutopilotGains, docs/MATH.md §7.10-7.11):
+    # Autopilot (quatlos_ros.sim.autopilot.AutopilotGains, docs/MATH.md §7.10-7.12):
     # moment gains per rad of attitude error (the fins are scheduled with the speed).
     autopilot:
       kp_pitch: 20.0            # N m / rad
@@ -48,3 +48,6 @@
       max_reverse_force: 10.0   # N, reverse-thrust command limit
       min_schedule_speed: 0.5   # m/s; below it the fins are scheduled as at it
       schedule_speed: 1.5       # m/s; kd_* hold here and scale with |u|
+      rate_feedforward: true    # damp the rates relative to the set-points' own (§7.12)
+      max_reference_rate: 0.5   # rad/s; a set-point change implying more is a jump
+      max_reference_interval: 1.0   # s; set-points further apart give no rate

@@ -133,7 +133,7 @@ THROTTLE_S = 5.0
 _STATE_TEXT = '[' + ', '.join(STATE_NAMES) + ']'
 
 
-#: Unit and range of the numeric ``AutopilotGains`` fields (MATH.md §7.10–7.11). A field
+#: Unit and range of the numeric ``AutopilotGains`` fields (MATH.md §7.10–7.12). A field
 #: missing here is declared >= 0 without a unit; the core's validation applies to all.
 AUTOPILOT_RANGES: Dict[str, Tuple[str, float, float]] = {
     'kp_pitch': ('N m/rad', 0.0, 1.0e4),
@@ -148,6 +148,8 @@ AUTOPILOT_RANGES: Dict[str, Tuple[str, float, float]] = {
     'max_reverse_force': ('N', 0.0, 1.0e4),
     'min_schedule_speed': ('m/s', 0.01, MAX_SURGE),
     'schedule_speed': ('m/s', 0.01, MAX_SURGE),
+    'max_reference_rate': ('rad/s', 0.001, 100.0),
+    'max_reference_interval': ('s', 0.001, 3600.0),
 }
 
 #: The plant's physical actuator limits, ``actuators.<field>`` parameters (fields of

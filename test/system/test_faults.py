@@ -289,9 +289,14 @@ def test_guidance_killed_and_restarted_resumes_on_the_projected_segment(procs, o
     observer.send_path(U_PATH)
     assert observer.wait(lambda: len(observer.attitudes) > n_before, 15.0), procs.logs()
     t_first = observer.attitudes[n_before][0]
-    accepted = [v for t, _, _, v in observer.states if t >= t_restart
+    # Its diagnostics may reach the observer after its first answers (a loaded machine).
+
+    def accepted_states():
+        return [v for t, _, _, v in observer.states if t >= t_restart
                 and v.get(diag.GUIDANCE_ACCEPTED_PATHS) == '1']
-    assert accepted, 'restarted node never reported the accepted path'
+    assert observer.wait(lambda: bool(accepted_states()), 5.0), (
+        'restarted node never reported the accepted path')
+    accepted = accepted_states()
     segment = accepted[0].get(diag.GUIDANCE_ACTIVE_SEGMENT)
     # The first answers follow leg 2's law at the odometry they answer (the observer may
     # have missed a best-effort odometry message under load: take the first pair it has).
