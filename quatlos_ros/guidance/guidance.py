@@ -340,12 +340,17 @@ class Guidance:
     def _anchor(self, position: Sequence[float]) -> None:
         waypoints, self._unanchored = self._unanchored, None
         cfg = self._config
-        if cfg.select_segment_by_projection or cfg.start_from_current_position:
+        if cfg.start_from_current_position:
             try:
                 self._set_path(waypoints, position)
             except PathRejected:
                 # Prepending made a segment shorter than R: follow the path as given.
                 pass
+        elif cfg.select_segment_by_projection:
+            try:
+                self._path.start_at(position)      # the path as built: no second build
+            except ValueError:
+                pass                               # a non-finite position: as given
 
     def _restart(self) -> None:
         """Forget the estimates, the filter state and the stamps (MATH.md §8.5)."""

@@ -505,13 +505,31 @@ class PathManager:
         if not prepend and select_by_projection and p is not None:
             segment = self._select(geometry, p)
         self._geometry = geometry
+        self._start(segment, p)
+        return warnings + geometry.warnings()
+
+    def start_at(self, position: Sequence[float]) -> None:
+        """
+        Restart the path in use on the segment nearest to ``position`` (NED m).
+
+        The same as giving the path again with that position and ``select_by_projection``,
+        without validating and building it again (a 100,000-pose path takes a noticeable
+        fraction of a second to build). Raises ``RuntimeError`` when idle, ``ValueError``
+        for a non-finite position.
+        """
+        if self._geometry is None:
+            raise RuntimeError('no path: call set_path first')
+        p = _position(position, 'vehicle position')
+        self._start(self._select(self._geometry, p), p)
+
+    def _start(self, segment: int, p: Optional[Point]) -> None:
+        geometry = self._geometry
         self._segment = segment
         self._row = geometry.row(segment)
         self._arc = None if p is None else self._arc_at(geometry, segment, p)
         self._state = PathState.FOLLOWING
         self._position = p
         self._progress = self._make_progress(p, switched=False)
-        return warnings + geometry.warnings()
 
     @staticmethod
     def _arc_at(geometry: _Geometry, k: int, p: Point) -> Optional[List[float]]:

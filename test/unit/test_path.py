@@ -885,3 +885,32 @@ def test_radius_errors_and_the_too_short_segment_are_spelled_out():
                             [30.0, 2.5, 0.0]], 3.0)
     assert str(error.value) == ('acceptance radius 3 m must be smaller than every segment; '
                                 'segment 1 ([10.0, 0.0, 0.0] -> [10.0, 2.5, 0.0]) is 2.5 m long')
+
+
+@pytest.mark.parametrize('turn_radius', [0.0, 10.0])
+@pytest.mark.parametrize('planar', [False, True])
+@given(x=st.floats(-20.0, 120.0), y=st.floats(-20.0, 120.0), z=st.floats(-5.0, 25.0))
+@settings(max_examples=40)
+def test_start_at_is_the_path_given_again_with_the_position(turn_radius, planar, x, y, z):
+    waypoints = [[0.0, 0.0, 0.0], [100.0, 0.0, 10.0], [100.0, 100.0, 10.0],
+                 [0.0, 100.0, 20.0]]
+    again = PathManager(3.0, planar=planar, turn_radius=turn_radius)
+    again.set_path(waypoints, (x, y, z))
+    started = PathManager(3.0, planar=planar, turn_radius=turn_radius)
+    started.set_path(waypoints)
+    started.update((50.0, 0.0, 5.0))              # anywhere first: start_at starts over
+    started.start_at((x, y, z))
+    assert started.segment == again.segment
+    assert started.state is again.state is PathState.FOLLOWING
+    assert started.progress == again.progress
+    assert started.update((x, y, z + 0.5)) == again.update((x, y, z + 0.5))
+
+
+def test_start_at_refuses_an_idle_manager_and_a_non_finite_position():
+    manager = PathManager(3.0)
+    with pytest.raises(RuntimeError):
+        manager.start_at((0.0, 0.0, 0.0))
+    manager.set_path([[0.0, 0.0, 0.0], [100.0, 0.0, 0.0], [100.0, 100.0, 0.0]])
+    with pytest.raises(ValueError):
+        manager.start_at((math.nan, 0.0, 0.0))
+    assert manager.segment == 0 and manager.state is PathState.FOLLOWING
