@@ -3,10 +3,16 @@ Benchmark 2: the guidance law in batch (numpy) over many samples.
 
 ``los.coupled_batch`` over N samples (1e6 at full size) along one segment, with
 velocities and attitudes (both compensations on): evaluations per second for one call
-over all N (warm median, and the first, cold call), for the same work in chunks of 64 Ki
-samples, against the Euler batch law + batch conversion over the same arrays in the same
-run (interleaved), and against the scalar law's rate. Memory: the peak of numpy's
-allocations during one call (tracemalloc traces numpy's buffers), per sample.
+over all N (warm median, and the first, cold call) against its baseline, the Euler batch
+law + batch conversion (``los.euler_coupled_batch`` then
+``quaternion.from_yaw_pitch_batch``) over the same arrays in the same run, interleaved;
+the target is a speed ratio >= 1 (issue 13, item 4). Also the scalar law's rate, and the
+peak of numpy's allocations during one call (tracemalloc traces numpy's buffers).
+
+The chunk sweep: the batch forms evaluate ``batch.BATCH_CHUNK`` rows at a time; the
+sweep times ``coupled_batch`` at 1e4, 1e5 and 1e6 rows for chunk sizes from 1 Ki to
+256 Ki rows (interleaved, the Euler baseline in the same rounds), which is where the
+constant's value comes from.
 """
 
 import gc
@@ -18,13 +24,15 @@ from typing import Any, Callable, Dict, List, Optional, Sequence
 
 import common
 import numpy as np
+from quatlos_ros.guidance import batch
 from quatlos_ros.guidance import los
 from quatlos_ros.guidance import quaternion as quat
 
 NAME = 'batch'
-CHUNK = 65536
 WP_FROM = np.array([0.0, 0.0, 2.0])
 WP_TO = np.array([400.0, 150.0, 40.0])
+SWEEP_CHUNKS = [1024, 2048, 4096, 8192, 16384, 32768, 65536, 131072, 262144]
+SWEEP_ROWS = [10_000, 100_000, 1_000_000]
 
 
 def make_inputs(n: int, seed: int = 2) -> Dict[str, np.ndarray]:
@@ -45,14 +53,6 @@ def quaternion_batch(data: Dict[str, np.ndarray]) -> los.LOSBatch:
                              data['velocities'], data['attitudes'])
 
 
-def quaternion_chunked(data: Dict[str, np.ndarray]) -> List[los.LOSBatch]:
-    """Evaluate the quaternion law in chunks of ``CHUNK`` samples (cache-sized arrays)."""
-    p, v, q = data['positions'], data['velocities'], data['attitudes']
-    return [los.coupled_batch(p[i:i + CHUNK], WP_FROM, WP_TO, 8.0, 6.0, v[i:i + CHUNK],
-                              q[i:i + CHUNK])
-            for i in range(0, len(p), CHUNK)]
-
-
 def euler_batch(data: Dict[str, np.ndarray]) -> np.ndarray:
     """Evaluate the Euler batch law and convert to quaternions (the natural baseline)."""
     psi, theta = los.euler_coupled_batch(data['positions'], WP_FROM, WP_TO, 8.0, 6.0,
@@ -62,7 +62,6 @@ def euler_batch(data: Dict[str, np.ndarray]) -> np.ndarray:
 
 VARIANTS: Dict[str, Callable] = {
     'quaternion_one_call': quaternion_batch,
-    'quaternion_chunked': quaternion_chunked,
     'euler_convert_one_call': euler_batch,
 }
 
@@ -101,44 +100,114 @@ def scalar_rate(data: Dict[str, np.ndarray], n: int) -> float:
     return n / ((time.perf_counter_ns() - t0) * 1e-9)
 
 
+def _with_chunk(chunk: int, func: Callable, data: Dict[str, np.ndarray]) -> float:
+    saved = batch.BATCH_CHUNK
+    batch.BATCH_CHUNK = chunk
+    try:
+        return _time(func, data)
+    finally:
+        batch.BATCH_CHUNK = saved
+
+
+def chunk_sweep(rows: Sequence[int], chunks: Sequence[int], reps: int,
+                data: Dict[str, np.ndarray]) -> Dict[str, Any]:
+    """
+    Time ``coupled_batch`` per chunk size at each row count; the Euler baseline alongside.
+
+    Per row count, every repetition runs each chunk size once (the order rotated) and the
+    baseline once; rates are medians over the repetitions, speed ratios are paired with
+    the baseline of the same repetition.
+    """
+    out: Dict[str, Any] = {}
+    for n in rows:
+        sub = {k: v[:n] for k, v in data.items()}
+        seconds = {c: [] for c in chunks}
+        baseline = []
+        for rep in range(reps):
+            k = rep % len(chunks)
+            for c in list(chunks[k:]) + list(chunks[:k]):
+                seconds[c].append(_with_chunk(c, quaternion_batch, sub))
+            baseline.append(_time(euler_batch, sub))
+        rates = {c: common.summary([n / s for s in v]) for c, v in seconds.items()}
+        best = max(chunks, key=lambda c: rates[c]['median'])
+        out[str(n)] = {
+            'evals_per_s': {str(c): r for c, r in rates.items()},
+            'speed_over_euler_convert': {
+                str(c): common.summary([b / s for b, s in zip(baseline, v)])['median']
+                for c, v in seconds.items()},
+            'baseline_evals_per_s': common.summary([n / s for s in baseline]),
+            'best_chunk': best,
+            'rate_at_chosen_over_best': common.ratio(
+                rates[batch.BATCH_CHUNK]['median'], rates[best]['median'])
+            if batch.BATCH_CHUNK in rates else None,
+        }
+    return out
+
+
 def run(quick: bool = False, results_dir: Optional[str] = None) -> Dict[str, Any]:
     """Run benchmark 2, print its table, write ``batch.json``; return the result."""
-    n, reps, n_scalar = (10_000, 2, 2_000) if quick else (1_000_000, 7, 50_000)
-    data = make_inputs(n)
-    input_bytes = sum(a.nbytes for a in data.values())
+    if quick:
+        n, reps, n_scalar = 10_000, 3, 2_000
+        sweep_rows, sweep_chunks, sweep_reps = [1_000, 10_000], [1024, 4096, 16384], 2
+    else:
+        n, reps, n_scalar = 1_000_000, 9, 50_000
+        sweep_rows, sweep_chunks, sweep_reps = SWEEP_ROWS, SWEEP_CHUNKS, 5
+    data = make_inputs(max(n, *sweep_rows))
+    main_data = {k: v[:n] for k, v in data.items()}
+    input_bytes = sum(a.nbytes for a in main_data.values())
     # Agreement: the baseline computes the same attitudes.
     check = slice(0, min(n, 10_000))
-    sub = {k: v[check] for k, v in data.items()}
-    q_ref = quaternion_batch(sub).quaternion
-    agreement = float(np.max(np.abs(q_ref - euler_batch(sub))))
-    cold = _time(quaternion_batch, data)
+    sub = {k: v[check] for k, v in main_data.items()}
+    agreement = float(np.max(np.abs(quaternion_batch(sub).quaternion - euler_batch(sub))))
+    cold = _time(quaternion_batch, main_data)
     seconds = {name: [] for name in VARIANTS}
     names = list(VARIANTS)
     for rep in range(reps):
-        k = rep % len(names)
-        for name in names[k:] + names[:k]:
-            seconds[name].append(_time(VARIANTS[name], data))
+        order = names if rep % 2 == 0 else names[::-1]
+        for name in order:
+            seconds[name].append(_time(VARIANTS[name], main_data))
     rate = {name: common.summary([n / s for s in values]) for name, values in seconds.items()}
-    ratio = common.summary([common.ratio(b, a) for a, b in
+    speed = common.summary([common.ratio(b, a) for a, b in
                             zip(seconds['quaternion_one_call'],
                                 seconds['euler_convert_one_call'])])
-    peaks = {name: peak_memory(VARIANTS[name], data) for name in VARIANTS}
-    scalar = scalar_rate(data, n_scalar)
-    targets = [common.target('batch: quaternion law evaluations per second (one call, '
-                             f'{n:,} samples)', rate['quaternion_one_call']['median'],
-                             5e6, '>=')]
+    sweep = chunk_sweep(sweep_rows, sweep_chunks, sweep_reps, data)
+    peaks = {name: peak_memory(VARIANTS[name], main_data) for name in VARIANTS}
+    scalar = scalar_rate(main_data, n_scalar)
+    q_rate = rate['quaternion_one_call']['median']
+    figures = [
+        common.figure('speed_over_euler_convert',
+                      f'batch: los.coupled_batch speed, {n:,} rows', q_rate, 'evals/s',
+                      rate['euler_convert_one_call']['median'],
+                      'los.euler_coupled_batch + quaternion.from_yaw_pitch_batch',
+                      speed['median']),
+        common.figure('batch_over_scalar', 'batch: los.coupled_batch over scalar los.coupled',
+                      q_rate, 'evals/s', scalar, 'scalar los.coupled on plain floats'),
+        common.figure('peak_bytes_per_row', 'batch: peak numpy memory per row',
+                      peaks['quaternion_one_call'] / n, 'B',
+                      peaks['euler_convert_one_call'] / n, 'Euler batch + conversion'),
+    ]
+    targets = [
+        common.target(f'batch: quaternion law speed / (Euler batch law + conversion), '
+                      f'{n:,} rows, same run', speed['median'], 1.0, '>=',
+                      'speed_over_euler_convert'),
+        common.target(f'batch: quaternion law evaluations per second (one call, {n:,} '
+                      'rows; absolute, machine-dependent)', q_rate, 5e6, '>='),
+    ]
     result = {
-        'params': {'samples': n, 'repetitions': reps, 'chunk': CHUNK, 'quick': quick,
-                   'input_bytes': input_bytes},
+        'params': {'samples': n, 'repetitions': reps, 'chunk': batch.BATCH_CHUNK,
+                   'quick': quick, 'input_bytes': input_bytes,
+                   'sweep_rows': sweep_rows, 'sweep_chunks': sweep_chunks,
+                   'sweep_repetitions': sweep_reps},
         'evals_per_s': rate,
         'cold_first_call_evals_per_s': n / cold,
-        'quaternion_over_euler_speed': ratio,
+        'quaternion_over_euler_speed': speed,
+        'chunk_sweep': sweep,
         'scalar_evals_per_s': scalar,
-        'batch_over_scalar_speed': common.ratio(rate['quaternion_one_call']['median'],
-                                                scalar),
+        'batch_over_scalar_speed': common.ratio(q_rate, scalar),
         'peak_bytes': peaks,
         'peak_bytes_per_sample': {k: v / n for k, v in peaks.items()},
         'agreement_max_abs_diff': agreement,
+        'figures': figures,
         'targets': targets,
     }
     path = common.write_result(NAME, result, results_dir)
@@ -146,13 +215,25 @@ def run(quick: bool = False, results_dir: Optional[str] = None) -> Dict[str, Any
              'M evals/s') for name, r in rate.items()]
     rows += [('quaternion first call (cold) rate', n / cold / 1e6, '', '', 'M evals/s'),
              ('scalar los.coupled rate', scalar / 1e6, '', '', 'M evals/s'),
-             ('speed quaternion / euler_convert', ratio['median'], ratio['p25'],
-              ratio['p75'], 'ratio'),
+             ('speed quaternion / euler_convert', speed['median'], speed['p25'],
+              speed['p75'], 'ratio (paired per repetition)'),
              ('speed batch / scalar', result['batch_over_scalar_speed'], '', '', 'ratio')]
     rows += [(f'{name} peak memory', peaks[name] / 2 ** 20, '', '',
               f'MiB ({peaks[name] / n:.0f} B/sample)') for name in VARIANTS]
-    common.print_table(f'2. Guidance law, numpy batch over {n:,} samples', rows,
+    common.print_table(f'2. Guidance law, numpy batch over {n:,} samples '
+                       f'(BATCH_CHUNK {batch.BATCH_CHUNK:,})', rows,
                        ('measure', 'median', 'p25', 'p75', 'unit'))
+    sweep_table = []
+    for c in sweep_chunks:
+        row: List[Any] = [f'{c:,}']
+        for rows_n in sweep_rows:
+            s = sweep[str(rows_n)]
+            row.append(f'{s["evals_per_s"][str(c)]["median"] / 1e6:.2f} '
+                       f'({s["speed_over_euler_convert"][str(c)]:.2f}x)')
+        sweep_table.append(row)
+    sweep_table.append(['best'] + [f'{sweep[str(r)]["best_chunk"]:,}' for r in sweep_rows])
+    common.print_table('   chunk sweep: M evals/s (speed over Euler + conversion)',
+                       sweep_table, ['chunk rows'] + [f'{r:,} rows' for r in sweep_rows])
     common.print_targets(targets)
     print(f'  -> {path}')
     result['path'] = path

@@ -366,10 +366,23 @@ def run(quick: bool = False, results_dir: Optional[str] = None) -> Dict[str, Any
     }
     primitives = primitive_costs(2000 if quick else 200000)
     prof = profile(inputs, 1 if quick else 20)
+    figures = [
+        common.figure('time_over_euler_convert', 'law: scalar los.coupled, time per evaluation',
+                      timings['quaternion']['median'], 'ns', timings['euler_convert']['median'],
+                      'los.euler_coupled + quaternion.from_yaw_pitch',
+                      ratios['quaternion_over_euler_convert']['median']),
+        common.figure('time_over_euler_full', 'law: scalar los.coupled against a like-for-like '
+                      'Euler law', timings['quaternion']['median'], 'ns',
+                      timings['euler_full']['median'],
+                      'inlined Euler law returning the same LOSCommand',
+                      ratios['quaternion_over_euler_full']['median']),
+    ]
     targets = [common.target('law: quaternion / (Euler + conversion), ns per evaluation',
-                             ratios['quaternion_over_euler_convert']['median'], 1.0, '<='),
+                             ratios['quaternion_over_euler_convert']['median'], 1.0, '<=',
+                             'time_over_euler_convert'),
                common.target('law: quaternion / Euler returning the same LOSCommand',
-                             ratios['quaternion_over_euler_full']['median'], 1.0, '<=')]
+                             ratios['quaternion_over_euler_full']['median'], 1.0, '<=',
+                             'time_over_euler_full')]
     result = {
         'params': {'inputs': n_inputs, 'inner_loops': inner, 'repetitions': reps,
                    'lookahead_h': LOOKAHEAD_H, 'lookahead_v': LOOKAHEAD_V,
@@ -380,6 +393,7 @@ def run(quick: bool = False, results_dir: Optional[str] = None) -> Dict[str, Any
         'primitive_ns': primitives,
         'op_counts': op_counts(),
         'profile': prof,
+        'figures': figures,
         'targets': targets,
     }
     path = common.write_result(NAME, result, results_dir)

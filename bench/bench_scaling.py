@@ -207,13 +207,26 @@ def run(quick: bool = False, results_dir: Optional[str] = None,
                                          dds[first]['node_cpu_us_per_msg'] or 0.0),
     }
     label = f'{last:,} vs {first} waypoints'
+    figures = [
+        common.figure('node_cpu_per_msg_growth', f'scaling: node CPU per message, {last:,} '
+                      'waypoints', dds[last]['node_cpu_us_per_msg'], 'µs',
+                      dds[first]['node_cpu_us_per_msg'], f'{first} waypoints',
+                      growth['node_cpu_per_msg']),
+        common.figure('node_callback_p50_growth', f'scaling: node callback p50, {last:,} '
+                      'waypoints', inproc[last]['callback_us']['p50'], 'µs',
+                      inproc[first]['callback_us']['p50'], f'{first} waypoints',
+                      growth['node_callback_p50']),
+        common.figure('rtt_p50_growth', f'scaling: round trip p50, {last:,} waypoints',
+                      dds[last]['rtt_us']['p50'], 'µs', dds[first]['rtt_us']['p50'],
+                      f'{first} waypoints', growth['rtt_p50']),
+    ]
     targets = [
         common.target(f'scaling: node CPU per message, {label} (no growth: <= 1.2x)',
-                      growth['node_cpu_per_msg'], 1.2, '<='),
+                      growth['node_cpu_per_msg'], 1.2, '<=', 'node_cpu_per_msg_growth'),
         common.target(f'scaling: node callback p50, {label} (no growth: <= 1.2x)',
-                      growth['node_callback_p50'], 1.2, '<='),
+                      growth['node_callback_p50'], 1.2, '<=', 'node_callback_p50_growth'),
         common.target(f'scaling: round-trip p50, {label} (no growth: <= 1.2x)',
-                      growth['rtt_p50'], 1.2, '<='),
+                      growth['rtt_p50'], 1.2, '<=', 'rtt_p50_growth'),
     ]
     result = {
         'params': {'waypoints': sizes, 'calls_in_process': calls, 'latency_samples': samples,
@@ -223,6 +236,7 @@ def run(quick: bool = False, results_dir: Optional[str] = None,
         'node_in_process': inproc,
         'node_over_dds': dds,
         'growth_last_over_first': growth,
+        'figures': figures,
         'targets': targets,
     }
     path = common.write_result(NAME, result, results_dir)

@@ -147,20 +147,20 @@ def latency_summary(values: Sequence[float]) -> Dict[str, float]:
 
 
 def ratio(a: float, b: float) -> float:
-    """Return ``a / b`` (nan when ``b`` is 0 or not finite)."""
-    if not (b and math.isfinite(b)):
+    """Return ``a / b`` (nan when either is missing or ``b`` is 0 or not finite)."""
+    if a is None or b is None or not (b and math.isfinite(b)):
         return math.nan
     return a / b
 
 
 # ------------------------------------------------------------------------ results
 
-def _clean(value: Any) -> Any:
+def json_safe(value: Any) -> Any:
     """Make ``value`` JSON-safe: numpy scalars to Python, non-finite floats to None."""
     if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
+        return {str(k): json_safe(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
+        return [json_safe(v) for v in value]
     if hasattr(value, 'item') and not isinstance(value, (str, bytes)):
         value = value.item()
     if isinstance(value, float) and not math.isfinite(value):
@@ -181,13 +181,35 @@ def write_result(name: str, result: Dict[str, Any],
     doc.update(result)
     path = os.path.join(results_dir, f'{name}.json')
     with open(path, 'w', encoding='utf-8') as f:
-        json.dump(_clean(doc), f, indent=2, allow_nan=False)
+        json.dump(json_safe(doc), f, indent=2, allow_nan=False)
         f.write('\n')
     return path
 
 
-def target(description: str, value: Optional[float], limit: float, op: str) -> Dict[str, Any]:
-    """Return a target record: ``value op limit`` (op '<=' or '>='), and whether it is met."""
+def figure(key: str, description: str, value: Optional[float], unit: str = '',
+           baseline: Optional[float] = None, baseline_description: str = '',
+           ratio_value: Optional[float] = None) -> Dict[str, Any]:
+    """
+    Return a headline figure: its value, the baseline measured in the same run, the ratio.
+
+    ``ratio_value`` defaults to ``value / baseline``; pass the median of paired ratios
+    when the benchmark took them (the figure's ratio is then not a ratio of medians).
+    ``bench/summarize.py`` gives the range of each figure over several runs.
+    """
+    if ratio_value is None and baseline is not None and value is not None:
+        ratio_value = ratio(value, baseline)
+    return {'key': key, 'description': description, 'value': value, 'unit': unit,
+            'baseline': baseline, 'baseline_description': baseline_description,
+            'ratio': ratio_value}
+
+
+def target(description: str, value: Optional[float], limit: float, op: str,
+           figure_key: Optional[str] = None) -> Dict[str, Any]:
+    """
+    Return a target record: ``value op limit`` (op '<=' or '>='), and whether it is met.
+
+    ``figure_key``: the key of the figure (:func:`figure`) the target is set on.
+    """
     if value is None or not math.isfinite(value):
         met = False
     elif op == '<=':
@@ -197,7 +219,7 @@ def target(description: str, value: Optional[float], limit: float, op: str) -> D
     else:
         raise ValueError(f'op must be <= or >=, got {op!r}')
     return {'description': description, 'value': value, 'limit': limit, 'op': op,
-            'met': bool(met)}
+            'met': bool(met), 'figure': figure_key}
 
 
 # -------------------------------------------------------------------------- table
@@ -234,6 +256,18 @@ def print_table(title: str, rows: Iterable[Sequence[Any]],
     print(line)
     for r in rows:
         print('  '.join(c.ljust(w) for c, w in zip(r, widths)))
+
+
+def print_figures(figures: List[Dict[str, Any]]) -> None:
+    """Print each figure with its baseline and their ratio."""
+    for f in figures:
+        base = ''
+        if f.get('baseline') is not None:
+            base = (f' against {format_number(f["baseline"])} {f["unit"]}'
+                    f' ({f["baseline_description"]})')
+        ratio_text = '' if f.get('ratio') is None else f', ratio {format_number(f["ratio"])}'
+        print(f'  {f["description"]}: {format_number(f["value"])} {f["unit"]}{base}'
+              f'{ratio_text}')
 
 
 def print_targets(targets: List[Dict[str, Any]]) -> None:
