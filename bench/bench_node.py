@@ -3,20 +3,29 @@ Benchmark 3: guidance node latency, sustained rate and memory, against a bare ec
 
 Two processes run side by side on the same DDS (loopback): the real ``guidance_node``
 (coupled mode, following a path, so every odometry does the full work: validation,
-path manager, LOS law, three publications, markers at 5 Hz) and ``bench/echo_node.py``
+path manager, LOS law, the desired attitude; track errors, LOS point and markers are
+published only to listeners, and nobody listens here) and ``bench/echo_node.py``
 (same QoS, answers each odometry with an empty QuaternionStamped), plus the same echo with
 every other entity of the guidance node's interface idle beside it (``--interface``: the
-waypoints subscription, two services, two timers, four publishers), which tells the
+waypoints subscription, two services, one timer, four publishers), which tells the
 executor's cost of the interface from the cost of the guidance work. A measuring node in
 this process sends Odometry with a unique stamp and times the answer that carries it.
 
 - Latency: ping-pong round trips (one message in flight), in interleaved blocks
   (guidance, echo, echo, guidance, ...): p50, p90, p99, max and the ratios to the echo.
 - Node CPU per message (psutil user+sys of the node process over a windowed stream).
-- Sustained rate: odometry at 500 / 1000 / 2000 / 5000 Hz for a few seconds each, answers
-  counted against messages sent; the highest rate with no lost answer (the measurer's
-  achieved send rate is reported too: above it the sender, not the node, is the limit).
+- Sustained rate: guidance and echo climb a ladder of odometry rates together (500 Hz to
+  8 kHz in 19 % steps, 2 s each, answers counted against messages sent): each one's
+  highest rate with no dropped answer, and their ratio (issue 13, item 5: >= 0.9). The
+  measurer's achieved send rate is reported too: above it the sender, not the node, is
+  the limit.
+- Where the time goes at the limit: with py-spy (full size), a windowed stream to each
+  node is sampled and its main thread's busy time split by activity (``profiling.py``),
+  scaled by its CPU per message.
 - Memory: RSS of the guidance node after 1,000 and after 100,000 messages.
+
+The round trips of both nodes are kept (``latency_samples_us``) for the latency plot
+(``plots.py``).
 """
 
 import gc
@@ -26,6 +35,7 @@ import time
 from typing import Any, Dict, List, Optional, Sequence
 
 import common
+import profiling
 import ros_harness as harness
 
 NAME = 'node'
@@ -202,25 +212,53 @@ def rate_run(m: harness.Measurer, name: str, rate: float, duration: float,
             'sender_kept_up': achieved >= 0.95 * rate}
 
 
-def max_sustained(runs: List[Dict[str, Any]]) -> Optional[float]:
-    """Return the highest rate with no dropped answer (rates tried in increasing order)."""
-    best = None
-    for run in runs:
-        if run['dropped'] == 0 and run['sender_kept_up']:
-            best = run['rate_hz']
-        else:
+#: The rate ladder, Hz: 2^(1/4) steps (19 %) from 500 Hz to 8 kHz.
+RATE_LADDER = [round(500.0 * 2.0 ** (k / 4.0)) for k in range(17)]
+
+
+def rate_ladder(m: harness.Measurer, names: Sequence[str], rates: Sequence[float],
+                duration: float, attempts: int = 2) -> Dict[str, Any]:
+    """
+    Find each target's highest odometry rate with no dropped answer, in one run.
+
+    The targets climb the ladder together (at each rate each one still climbing runs
+    once, the order alternating), so they see the machine in the same state. A rate is
+    passed when one of ``attempts`` runs has no dropped answer (a second run only after
+    a failure: a scheduling hiccup of the shared machine is not the node's limit); a
+    target stops at its first failed rate. When the sender could not keep the rate, the
+    target stops too, limited by the sender.
+    """
+    runs: Dict[str, List[Dict[str, Any]]] = {name: [] for name in names}
+    best: Dict[str, Optional[float]] = dict.fromkeys(names)
+    stopped_by: Dict[str, Optional[str]] = dict.fromkeys(names)
+    climbing = list(names)
+    for i, rate in enumerate(rates):
+        for name in (list(climbing) if i % 2 == 0 else climbing[::-1]):
+            for _ in range(attempts):
+                run = rate_run(m, name, rate, duration)
+                runs[name].append(run)
+                if run['dropped'] == 0 or not run['sender_kept_up']:
+                    break
+            if run['sender_kept_up'] and run['dropped'] == 0:
+                best[name] = rate
+            else:
+                stopped_by[name] = 'sender' if not run['sender_kept_up'] else 'dropped'
+                climbing.remove(name)
+        if not climbing:
             break
-    return best
+    for name in climbing:
+        stopped_by[name] = 'top of the ladder'
+    return {'runs': runs, 'max_sustained_rate_hz': best, 'stopped_by': stopped_by}
 
 
 def run(quick: bool = False, results_dir: Optional[str] = None,
         source: bool = False) -> Dict[str, Any]:
     """Run benchmark 3, print its table, write ``node.json``; return the result."""
     if quick:
-        samples, block, rates, duration = 40, 10, [200.0, 500.0], 0.3
+        samples, block, rates, duration, attempts = 40, 10, [200.0, 400.0], 0.3, 1
         mem_points, echo_stream = (50, 300), 200
     else:
-        samples, block, rates, duration = 3000, 50, [500.0, 1000.0, 2000.0, 5000.0], 3.0
+        samples, block, rates, duration, attempts = 3000, 50, RATE_LADDER, 2.0, 2
         mem_points, echo_stream = (1_000, 100_000), 20_000
     procs = []
     m = None
@@ -248,11 +286,9 @@ def run(quick: bool = False, results_dir: Optional[str] = None,
         ratios_iface = {k: common.ratio(stats['guidance'][k], stats['echo_interface'][k])
                         for k in ('p50', 'p90', 'p99', 'max', 'mean')}
         block_ratio = paired_block_ratio(lat, 'guidance', 'echo')
-        rate_runs = {'guidance': [], 'echo': []}
-        for i, rate in enumerate(rates):
-            for name in (('echo', 'guidance') if i % 2 == 0 else ('guidance', 'echo')):
-                rate_runs[name].append(rate_run(m, name, rate, duration))
-        sustained = {name: max_sustained(runs) for name, runs in rate_runs.items()}
+        ladder = rate_ladder(m, ('echo', 'guidance'), rates, duration, attempts)
+        rate_runs = ladder['runs']
+        sustained = ladder['max_sustained_rate_hz']
         echo_cost = stream(m, 'echo', echo_stream, proc=echo)
         mem = stream(m, 'guidance', mem_points[-1], checkpoints=mem_points, proc=guidance)
         rss_first = mem['rss_bytes_at'].get(mem_points[0])
@@ -261,15 +297,34 @@ def run(quick: bool = False, results_dir: Optional[str] = None,
                   'growth_bytes': (rss_last - rss_first) if rss_first and rss_last else None,
                   'ratio': common.ratio(rss_last, rss_first) if rss_first else None,
                   'echo_rss_bytes': harness.rss_bytes(echo)}
+        profiles = {}
+        if not quick and profiling.py_spy():
+            profiles = profile_streams(m, {'guidance': guidance, 'echo': echo}, 5000)
         alive = {'guidance': guidance.poll() is None, 'echo': echo.poll() is None}
     finally:
         if m is not None:
             m.close()
         for proc in procs:
             harness.stop(proc)
+    rate_ratio = common.ratio(sustained['guidance'], sustained['echo'])
+    cpu = {'guidance': mem['node_cpu_us_per_msg'], 'echo': echo_cost['node_cpu_us_per_msg']}
+    figures = [
+        common.figure('rtt_p50_over_echo', 'node: round trip p50, guidance_node',
+                      stats['guidance']['p50'], 'µs', stats['echo']['p50'], 'bare echo node'),
+        common.figure('rtt_p99_over_echo', 'node: round trip p99, guidance_node',
+                      stats['guidance']['p99'], 'µs', stats['echo']['p99'], 'bare echo node'),
+        common.figure('rate_over_echo', 'node: highest odometry rate with no dropped answer',
+                      sustained['guidance'], 'Hz', sustained['echo'], 'bare echo node'),
+        common.figure('cpu_per_msg_over_echo', 'node: CPU per odometry message',
+                      cpu['guidance'], 'µs', cpu['echo'], 'bare echo node'),
+    ]
     targets = [
-        common.target('node: round-trip p50 guidance / echo', ratios['p50'], 1.15, '<='),
-        common.target('node: round-trip p99 guidance / echo', ratios['p99'], 1.3, '<='),
+        common.target('node: round-trip p50 guidance / echo', ratios['p50'], 1.15, '<=',
+                      'rtt_p50_over_echo'),
+        common.target('node: round-trip p99 guidance / echo', ratios['p99'], 1.3, '<=',
+                      'rtt_p99_over_echo'),
+        common.target('node: highest odometry rate with no dropped answer, guidance / echo '
+                      '(same run)', rate_ratio, 0.9, '>=', 'rate_over_echo'),
         common.target('node: highest odometry rate with no dropped output (Hz)',
                       sustained['guidance'] or 0.0, 1000.0, '>='),
     ]
@@ -285,16 +340,23 @@ def run(quick: bool = False, results_dir: Optional[str] = None,
         'latency_block_median_ratio': block_ratio,
         'excess_latency_us': {k: stats['guidance'][k] - stats['echo'][k]
                               for k in ('p50', 'p99')},
+        'latency_samples_us': {name: v['rtt_us'] for name, v in lat.items()
+                               if name in ('guidance', 'echo')},
         'rate_runs': rate_runs,
         'max_sustained_rate_hz': sustained,
+        'rate_stopped_by': ladder['stopped_by'],
+        'rate_ratio_guidance_over_echo': rate_ratio,
         'throughput_windowed': {'guidance': {k: v for k, v in mem.items()
                                              if k != 'rss_bytes_at'},
                                 'echo': {k: v for k, v in echo_cost.items()
                                          if k != 'rss_bytes_at'}},
-        'node_cpu_us_per_msg': {'guidance': mem['node_cpu_us_per_msg'],
-                                'echo': echo_cost['node_cpu_us_per_msg']},
+        'node_cpu_us_per_msg': cpu,
+        'profile_at_rate_limit': profiles,
+        'cost_split_us_per_msg': {name: profiling.split_us(p, main_us)
+                                  for name, (p, main_us) in profiles.items()},
         'memory': memory,
         'processes_alive_at_end': alive,
+        'figures': figures,
         'targets': targets,
     }
     path = common.write_result(NAME, result, results_dir)
@@ -314,12 +376,13 @@ def run(quick: bool = False, results_dir: Optional[str] = None,
                               echo_cost['node_cpu_us_per_msg'] or 0.0), 'µs'))
     rows.append(('windowed throughput', mem['answers_per_s'], echo_cost['answers_per_s'],
                  common.ratio(mem['answers_per_s'], echo_cost['answers_per_s']), 'msg/s'))
-    for g, e in zip(rate_runs['guidance'], rate_runs['echo']):
-        rows.append((f'{g["rate_hz"]:.0f} Hz: answered / sent',
-                     f'{g["answered"]}/{g["sent"]}', f'{e["answered"]}/{e["sent"]}', '',
-                     f'(sender {g["achieved_send_rate_hz"]:.0f} / '
-                     f'{e["achieved_send_rate_hz"]:.0f} Hz)'))
-    rows.append(('max sustained rate', sustained['guidance'], sustained['echo'], '', 'Hz'))
+    for name in ('guidance', 'echo'):
+        rows.append((f'rate ladder, {name}: dropped at Hz', '', '', '', ', '.join(
+            f'{r["rate_hz"]:.0f}:{r["dropped"]}' + ('' if r['sender_kept_up'] else '(sender)')
+            for r in rate_runs[name])))
+    rows.append(('max sustained rate', sustained['guidance'], sustained['echo'], rate_ratio,
+                 f'Hz (stopped by: {ladder["stopped_by"]["guidance"]} / '
+                 f'{ladder["stopped_by"]["echo"]})'))
     rows.append((f'RSS after {mem_points[0]:,} / {mem_points[-1]:,} msgs',
                  f'{(rss_first or 0) / 2**20:.1f} / {(rss_last or 0) / 2**20:.1f}',
                  f'{(memory["echo_rss_bytes"] or 0) / 2**20:.1f}',
@@ -327,10 +390,43 @@ def run(quick: bool = False, results_dir: Optional[str] = None,
     common.print_table('3. Guidance node vs bare echo node (odometry -> desired_attitude, '
                        'real processes, loopback DDS)', rows,
                        ('measure', 'guidance', 'echo', 'ratio', 'unit'))
+    split = result['cost_split_us_per_msg']
+    if split:
+        common.print_table(
+            "   where a message's CPU goes at the rate limit (py-spy shares of the busy "
+            'samples x CPU per message)',
+            [(name, category, v['share_of_busy'], v['us']) for name, table in split.items()
+             for category, v in table.items() if v['share_of_busy'] >= 0.005],
+            ('node', 'activity', 'share', 'µs/msg'))
     common.print_targets(targets)
     print(f'  -> {path}')
     result['path'] = path
     return result
+
+
+def profile_streams(m: harness.Measurer, procs: Dict[str, Any], count: int
+                    ) -> Dict[str, Any]:
+    """
+    Sample each node with py-spy during a windowed stream of ``count`` messages.
+
+    Returns per node (the classified profile, the node's main-thread CPU µs per message
+    in an unprofiled stream of the same size).
+    """
+    import tempfile
+    out = {}
+    with tempfile.TemporaryDirectory(prefix='bench-node-') as folder:
+        for name, proc in procs.items():
+            cpu0 = harness.thread_cpu_seconds(proc).get('main', 0.0)
+            stream(m, name, count)
+            main_us = (harness.thread_cpu_seconds(proc).get('main', 0.0) - cpu0) / count * 1e6
+            spy = profiling.Spy(proc.pid, f'{folder}/{name}.txt')
+            try:
+                m.spin_for(1.0)                         # py-spy attached
+                stream(m, name, count)
+                out[name] = (spy.finish(), main_us)
+            finally:
+                spy.close()
+    return out
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

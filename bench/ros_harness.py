@@ -38,8 +38,11 @@ def _log_file(prefix: str) -> Any:
                                        delete=False)
 
 
-def _start(argv: List[str], name: str, cwd: Optional[str] = None) -> subprocess.Popen:
+def _start(argv: List[str], name: str, cwd: Optional[str] = None,
+           domain: Optional[int] = None) -> subprocess.Popen:
     env = dict(common.loopback_env())
+    if domain is not None:
+        env['ROS_DOMAIN_ID'] = str(domain)
     env['PYTHONPATH'] = os.pathsep.join(
         p for p in (common.REPO_DIR, env.get('PYTHONPATH', '')) if p)
     log = _log_file(name)
@@ -85,10 +88,10 @@ def ros_args(namespace: str, params: Optional[Dict[str, Any]] = None) -> List[st
 
 
 def spawn_node(name: str, namespace: str, params: Optional[Dict[str, Any]] = None,
-               source: bool = False) -> subprocess.Popen:
+               source: bool = False, domain: Optional[int] = None) -> subprocess.Popen:
     """Start package executable ``name`` in ``namespace`` (cwd = the repository)."""
     return _start(node_command(name, source) + ros_args(namespace, params), name,
-                  cwd=common.REPO_DIR)
+                  cwd=common.REPO_DIR, domain=domain)
 
 
 def spawn_guidance(namespace: str, params: Optional[Dict[str, Any]] = None,
@@ -97,12 +100,17 @@ def spawn_guidance(namespace: str, params: Optional[Dict[str, Any]] = None,
     return spawn_node('guidance_node', namespace, params, source)
 
 
+def spawn_script(script: str, namespace: str, flags: Sequence[str] = (),
+                 domain: Optional[int] = None) -> subprocess.Popen:
+    """Start a baseline node of ``bench/`` (``echo_node.py``, ``pinger_node.py``)."""
+    argv = [sys.executable, os.path.join(common.BENCH_DIR, script), *flags]
+    return _start(argv + ros_args(namespace), os.path.splitext(script)[0],
+                  cwd=common.REPO_DIR, domain=domain)
+
+
 def spawn_echo(namespace: str, variant: str = '') -> subprocess.Popen:
     """Start the echo baseline node in ``namespace``; variant '', 'bare' or 'interface'."""
-    argv = [sys.executable, os.path.join(common.BENCH_DIR, 'echo_node.py')]
-    if variant:
-        argv.append(f'--{variant}')
-    return _start(argv + ros_args(namespace), 'echo', cwd=common.REPO_DIR)
+    return spawn_script('echo_node.py', namespace, [f'--{variant}'] if variant else [])
 
 
 def stop(proc: Optional[subprocess.Popen], timeout: float = 5.0) -> Optional[int]:
@@ -357,3 +365,128 @@ def publish_path(node: Any, spin_for: Callable[[float], None], namespace: str,
         return matched
     finally:
         node.destroy_publisher(pub)
+
+
+class OdometrySampler:
+    """
+    Light observer of a lockstep run: odometry stamps against the wall clock, and state.
+
+    Odometry is sampled, not followed: a depth-1 best-effort subscription on a node that
+    no executor spins (so no wake-up and no Python callback per message), polled every
+    few ms with ``take_message``; the wall time of a sample is the poll time (at most one
+    poll period late). The guidance's diagnostics (a few per run) go through an executor;
+    ``state`` is the last guidance state reported for ``guidance_fqn``.
+    """
+
+    def __init__(self, namespace: str, guidance_fqn: Optional[str] = None,
+                 domain: Optional[int] = None) -> None:
+        """Create the sampling node and the diagnostics node in a private context."""
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from nav_msgs.msg import Odometry
+        self._rclpy = rclpy
+        self.context = Context()
+        kwargs = {} if domain is None else {'domain_id': int(domain)}
+        rclpy.init(context=self.context, **kwargs)
+        suffix = '' if domain is None else f'_{domain}'     # one name per node in a process
+        self.node = rclpy.create_node(f'bench_watcher{suffix}', context=self.context)
+        self.odom_node = rclpy.create_node(f'bench_odom_sampler{suffix}',
+                                           context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.samples: List[tuple] = []       # (wall s, stamp s)
+        self.state = ''
+        self.complete_wall: Optional[float] = None
+        self._fqn = guidance_fqn
+        latest = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.odom_sub = self.odom_node.create_subscription(Odometry, f'{namespace}/odom',
+                                                           lambda msg: None, latest)
+        if guidance_fqn:
+            self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 100)
+
+    def poll(self) -> None:
+        """Take the newest odometry, if any, and record (wall, stamp) for it."""
+        sub = self.odom_sub
+        newest = None
+        with sub.handle:
+            while True:
+                taken = sub.handle.take_message(sub.msg_type, False)
+                if taken is None:
+                    break
+                newest = taken[0]
+        if newest is not None:
+            s = newest.header.stamp
+            self.samples.append((time.perf_counter(), s.sec + s.nanosec * 1e-9))
+
+    def spin_once(self, timeout: float) -> None:
+        """Serve the diagnostics for up to ``timeout`` s, then sample odometry."""
+        self.executor.spin_once(timeout_sec=timeout)
+        self.poll()
+
+    def _on_diag(self, msg: Any) -> None:
+        for status in msg.status:
+            if status.hardware_id != self._fqn:
+                continue
+            for kv in status.values:
+                if kv.key == 'state':
+                    self.state = kv.value
+                    if kv.value == 'complete' and self.complete_wall is None:
+                        self.complete_wall = time.perf_counter()
+
+    def spin_for(self, seconds: float) -> None:
+        """Sample for ``seconds`` s."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.spin_once(0.005)
+
+    def spin_until(self, predicate: Callable[[], bool], timeout: float) -> bool:
+        """Sample until ``predicate()`` or ``timeout`` s; return whether it became true."""
+        end = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > end:
+                return False
+            self.spin_once(0.005)
+        return True
+
+    def moving(self) -> bool:
+        """Return whether the stamps have left t = 0 (the exchange is running)."""
+        return any(s > 0.0 for _, s in self.samples[-5:])
+
+    def close(self) -> None:
+        """Destroy the nodes and shut the private context down."""
+        try:
+            self.executor.shutdown(timeout_sec=1.0)
+            self.odom_node.destroy_node()
+            self.node.destroy_node()
+        finally:
+            self._rclpy.try_shutdown(context=self.context)
+
+
+def thread_cpu_seconds(proc: subprocess.Popen) -> Dict[str, float]:
+    """
+    Return a process's CPU time (user + system, s) per thread group, by thread name.
+
+    The main thread is ``main``; the others are grouped by their name with trailing
+    digits dropped (Fast DDS names its threads, e.g. ``dds.udp.7411`` -> ``dds.udp.``).
+    Empty when the process is gone or psutil is missing.
+    """
+    try:
+        import psutil
+        threads = psutil.Process(proc.pid).threads()
+    except Exception:  # noqa: B902 - psutil missing or process gone
+        return {}
+    out: Dict[str, float] = {}
+    for t in threads:
+        if t.id == proc.pid:
+            name = 'main'
+        else:
+            try:
+                with open(f'/proc/{proc.pid}/task/{t.id}/comm', encoding='utf-8') as f:
+                    name = f.read().strip().rstrip('0123456789') or 'thread'
+            except OSError:
+                name = 'thread'
+        out[name] = out.get(name, 0.0) + t.user_time + t.system_time
+    return out
