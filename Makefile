@@ -38,8 +38,9 @@ test-full: install
 demo: install
 	$(BIN)/demo --out out
 
+# BENCH_ARGS, e.g. "--repeat 3" (bench/results/run-1..3 and their ranges) or "--only node".
 bench: install
-	$(BIN)/python bench/run_all.py
+	$(BIN)/python bench/run_all.py $(BENCH_ARGS)
 
 # Style, the README's commands, the architecture, citations and package.xml checks.
 lint: install

@@ -2,8 +2,9 @@
 Smoke run of every benchmark (``bench/run_all.py --quick``): it runs, writes its JSON.
 
 Tiny sizes, no timing thresholds (these machines are noisy): each benchmark must finish,
-write ``<name>.json`` with the machine description, its figures as finite numbers and its
-targets as records. The nodes run from the source tree (``--source``), DDS on loopback.
+write ``<name>.json`` with the machine description, its figures as finite numbers (each
+with its baseline where it has one) and its targets as records, and the run must write
+the latency plot. The nodes run from the source tree (``--source``), DDS on loopback.
 """
 
 import json
@@ -29,16 +30,22 @@ EXPECTED = {
     'batch': ['evals_per_s.quaternion_one_call.median',
               'evals_per_s.euler_convert_one_call.median',
               'quaternion_over_euler_speed.median', 'peak_bytes.quaternion_one_call',
-              'peak_bytes_per_sample.quaternion_one_call', 'scalar_evals_per_s'],
+              'peak_bytes_per_sample.quaternion_one_call', 'scalar_evals_per_s',
+              'chunk_sweep.10000.evals_per_s.4096.median', 'chunk_sweep.10000.best_chunk'],
     'node': ['latency_us.guidance.p50', 'latency_us.guidance.p99', 'latency_us.guidance.max',
              'latency_us.echo.p50', 'latency_us.echo.p99',
              'latency_ratio_guidance_over_echo.p50', 'latency_ratio_guidance_over_echo.p99',
+             'latency_samples_us.guidance.0', 'latency_samples_us.echo.0',
              'memory.rss_bytes.0', 'memory.rss_bytes.1',
-             'node_cpu_us_per_msg.guidance'],
+             'node_cpu_us_per_msg.guidance', 'node_cpu_us_per_msg.echo'],
     'sim': ['single_vehicle.speed_whole_call.median', 'single_vehicle.speed_loop_only.median',
             'batch.0.speed_aggregate', 'batch.1.speed_aggregate',
-            'lockstep.real_time_factor', 'lockstep.cycle_budget_us.total',
             'profile_ros_free.0.share_own_time'],
+    'lockstep': ['cycles_per_s.nodes_with_clock', 'cycles_per_s.bare_with_clock',
+                 'ratio_nodes_over_bare.median', 'real_time_factor',
+                 'cpu_us_per_cycle.nodes_with_clock.guidance.main',
+                 'cpu_us_per_cycle.bare_with_clock.simulator.main',
+                 'cycle_budget_us.cycle', 'in_process_us.physics_one_cycle'],
     'scaling': ['core.10.step_ns', 'core.1000.step_ns',
                 'node_in_process.10.callback_us.p50', 'node_in_process.1000.callback_us.p50',
                 'node_over_dds.10.rtt_us.p50', 'node_over_dds.1000.rtt_us.p50',
@@ -77,7 +84,7 @@ def quick_results(tmp_path_factory):
 def test_run_all_quick_exits_cleanly_and_prints_the_summary(quick_results):
     code, output, _ = quick_results
     assert code == 0, output[-4000:]
-    assert 'Summary of targets' in output
+    assert 'Summary: figures against their baselines' in output
     assert 'targets met' in output
 
 
@@ -101,5 +108,21 @@ def test_benchmark_json_has_machine_figures_and_targets(quick_results, name):
         assert math.isfinite(value), f'{name}: {dotted} = {value!r}'
     assert doc['targets'], f'{name}: no targets'
     for target in doc['targets']:
-        assert set(target) >= {'description', 'value', 'limit', 'op', 'met'}
+        assert set(target) >= {'description', 'value', 'limit', 'op', 'met', 'figure'}
         assert isinstance(target['met'], bool)
+    keys = {f['key'] for f in doc['figures']}
+    assert keys, f'{name}: no figures'
+    for target in doc['targets']:
+        assert target['figure'] is None or target['figure'] in keys, target
+    for f in doc['figures']:
+        assert set(f) >= {'key', 'description', 'value', 'unit', 'baseline', 'ratio'}
+        if f['baseline'] is not None and f['value'] is not None:
+            assert isinstance(f['ratio'], (int, float)) and math.isfinite(f['ratio']), f
+
+
+def test_run_all_quick_writes_the_latency_plot(quick_results):
+    _, output, out = quick_results
+    png = out / 'latency.png'
+    assert png.exists(), output[-3000:]
+    assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    assert not (out / 'fleet_speedup.png').exists()       # no fleet results yet

@@ -1,0 +1,109 @@
+"""
+The benchmark tools on synthetic results, without running a benchmark.
+
+The plots (``bench/plots.py``) are written when their results exist and only then; the
+ranges over several runs (``bench/summarize.py``) are the minimum and maximum of each
+figure, and a target's verdict counts the runs that met it.
+"""
+
+import json
+import os
+import sys
+
+import paths
+import pytest
+
+sys.path.insert(0, os.path.join(paths.REPO, 'bench'))
+
+import common  # noqa: E402, I100 (bench/ on the path first)
+import summarize  # noqa: E402
+
+PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
+
+
+@pytest.fixture(scope='module')
+def plots():
+    """Return ``bench/plots.py`` (skipped where matplotlib is missing)."""
+    pytest.importorskip('matplotlib')
+    import plots as module
+    return module
+
+
+def _write(folder, name, doc):
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / f'{name}.json').write_text(json.dumps({'benchmark': name, **doc}))
+
+
+def _node_doc():
+    return {'latency_samples_us': {'guidance': [500.0 + 3 * i for i in range(300)],
+                                   'echo': [450.0 + 2 * i for i in range(300)]},
+            'latency_ratio_guidance_over_echo': {'p50': 1.1, 'p99': 1.2}}
+
+
+def _fleet_doc():
+    return {'speedup_vs_fleet_size': [
+        {'missions': n, 'speedup': s, 'memory_bytes': 2e5 * n}
+        for n, s in ((1, 0.8), (10, 3.5), (100, 9.1), (1000, 12.0))]}
+
+
+def test_fleet_plot_is_written_from_fleet_results(plots, tmp_path):
+    _write(tmp_path, 'fleet', _fleet_doc())
+    written = plots.write_plots(str(tmp_path))
+    assert written == [str(tmp_path / 'fleet_speedup.png')]
+    assert (tmp_path / 'fleet_speedup.png').read_bytes()[:8] == PNG_SIGNATURE
+
+
+def test_latency_plot_is_written_from_node_results_and_no_fleet_plot_without_them(
+        plots, tmp_path):
+    _write(tmp_path, 'node', _node_doc())
+    assert plots.write_plots(str(tmp_path)) == [str(tmp_path / 'latency.png')]
+    assert (tmp_path / 'latency.png').read_bytes()[:8] == PNG_SIGNATURE
+    assert not (tmp_path / 'fleet_speedup.png').exists()
+
+
+def test_fleet_results_without_points_write_no_plot(plots, tmp_path):
+    _write(tmp_path, 'fleet', {'speedup_vs_fleet_size': []})
+    assert plots.write_plots(str(tmp_path)) == []
+
+
+def _run(value, baseline):
+    """One run's node.json: a rate figure against its baseline and the target on it."""
+    return {'figures': [common.figure('rate_over_echo', 'node: rate', value, 'Hz',
+                                      baseline, 'echo')],
+            'targets': [common.target('node: rate ratio', value / baseline, 0.9, '>=',
+                                      'rate_over_echo')]}
+
+
+def test_summary_gives_each_figures_range_over_the_runs_and_the_targets_verdict(tmp_path):
+    folders = []
+    for k, (value, baseline) in enumerate(((900.0, 1000.0), (1400.0, 1400.0),
+                                           (700.0, 1000.0))):
+        folder = tmp_path / f'run-{k + 1}'
+        _write(folder, 'node', _run(value, baseline))
+        folders.append(str(folder))
+    summary = summarize.summarize(summarize.load_runs(folders))
+    (figure,) = summary['figures']
+    assert figure['runs'] == 3
+    assert figure['value_range'] == (700.0, 1400.0)
+    assert figure['baseline_range'] == (1000.0, 1400.0)
+    assert figure['ratio_range'] == pytest.approx((0.7, 1.0))
+    (target,) = summary['targets']
+    assert (target['runs'], target['met_runs']) == (3, 2)
+    assert summarize.verdict(target) == 'met in 2 of 3 runs'
+
+
+def test_summary_command_prints_the_markdown_table(tmp_path, capsys):
+    folders = []
+    for k in range(3):
+        folder = tmp_path / f'run-{k + 1}'
+        _write(folder, 'node', _run(1000.0 + 100.0 * k, 1000.0))
+        folders.append(str(folder))
+    assert summarize.main(['--markdown', *folders]) == 0
+    out = capsys.readouterr().out
+    assert 'range over 3 runs' in out
+    assert '| node: rate ratio | 1–1.2 (1,000–1,200 against 1,000 Hz) | >= 0.9 | met |' in out
+
+
+def test_summary_command_fails_without_results(tmp_path, capsys):
+    assert summarize.main([str(tmp_path)]) == 1
+    assert 'no benchmark results' in capsys.readouterr().err
