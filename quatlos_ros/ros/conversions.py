@@ -36,7 +36,8 @@ import numpy as np
 from ..guidance.path import MAX_COORDINATE
 
 __all__ = [
-    'MAX_COORDINATE', 'MAX_SPEED', 'OdometryRejected', 'OdometryState', 'make_odometry',
+    'MAX_COORDINATE', 'MAX_SPEED', 'OdometryRejected', 'OdometryState', 'fill_odometry',
+    'make_odometry',
     'make_point_stamped', 'make_quaternion_stamped', 'make_vector3_stamped',
     'msg_to_quaternion', 'nanoseconds_to_stamp', 'odometry_to_state', 'path_to_waypoints',
     'quaternion_to_msg',
@@ -229,14 +230,30 @@ def make_odometry(stamp: Time, frame_id: str, child_frame_id: str,
     ``child_frame_id``; the covariances stay all zeros (see the module docstring).
     """
     msg = Odometry()
-    msg.header.stamp = stamp
-    msg.header.frame_id = frame_id
+    fill_odometry(msg, stamp_to_nanoseconds(stamp), frame_id, child_frame_id, position,
+                  attitude, body_velocity, body_rates)
+    return msg
+
+
+def fill_odometry(msg: Odometry, stamp_ns: int, frame_id: str, child_frame_id: str,
+                  position: Sequence[float], attitude: Sequence[float],
+                  body_velocity: Sequence[float],
+                  body_rates: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+    """
+    Write everything :func:`make_odometry` sets into an existing ``Odometry``, in place.
+
+    For a publisher that reuses one message (``publish`` serialises at once): building an
+    ``Odometry`` allocates its nested messages and both covariance arrays, which costs
+    more than the simulator's physics step. The covariances are left as they are.
+    """
+    header = msg.header
+    header.stamp.sec, header.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    header.frame_id = frame_id
     msg.child_frame_id = child_frame_id
     set_point(msg.pose.pose.position, position)
     set_quaternion(msg.pose.pose.orientation, attitude)
     set_vector3(msg.twist.twist.linear, body_velocity)
     set_vector3(msg.twist.twist.angular, body_rates)
-    return msg
 
 
 # ------------------------------------------------------------------------ paths

@@ -196,16 +196,19 @@ class GuidanceNode(Node):
 
         # Interface.
         self._params.guard(self._apply_parameters, self._check_update)
+        # No QoS event handlers on the publishers (runtime.no_publisher_events): each is
+        # one more waitable in every wait-set build of the odometry path.
+        qos, events = parameters.qos_default(), runtime.no_publisher_events()
         self._attitude_pub = self.create_publisher(
-            QuaternionStamped, names.DESIRED_ATTITUDE, parameters.qos_default())
+            QuaternionStamped, names.DESIRED_ATTITUDE, qos, event_callbacks=events)
         self._errors_pub = self.create_publisher(
-            Vector3Stamped, names.TRACK_ERRORS, parameters.qos_default())
+            Vector3Stamped, names.TRACK_ERRORS, qos, event_callbacks=events)
         self._los_pub = self.create_publisher(
-            PointStamped, names.LOS_POINT, parameters.qos_default())
+            PointStamped, names.LOS_POINT, qos, event_callbacks=events)
         self._markers_pub = self.create_publisher(
-            MarkerArray, names.MARKERS, parameters.qos_default())
+            MarkerArray, names.MARKERS, qos, event_callbacks=events)
         self._diag_pub = self.create_publisher(
-            DiagnosticArray, names.DIAGNOSTICS, parameters.qos_default())
+            DiagnosticArray, names.DIAGNOSTICS, qos, event_callbacks=events)
         odom_sub = self.create_subscription(Odometry, names.ODOM, self._on_odometry,
                                             parameters.qos_odom())
         self._odom_topic = odom_sub.topic_name

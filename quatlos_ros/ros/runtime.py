@@ -5,6 +5,9 @@ How a node process runs: spin, clean exit, exit codes; private nodes of other pr
 signal arrives during the shutdown (:class:`quatlos_ros.ros.signals.StopSignals`). Shared
 by the console scripts ``guidance_node`` and ``simulator_node``.
 
+:func:`no_publisher_events`: the event callbacks of the nodes' publishers (none: fewer
+entities in the executor's wait set).
+
 :class:`PrivateNode`: a node in a context of its own, for programs that drive their own
 loop (the demo, ``send_mission``, test probes): no rclpy signal handler, so the program's
 :class:`~quatlos_ros.ros.signals.StopSignals` sees the signals.
@@ -13,6 +16,7 @@ loop (the demo, ``send_mission``, test probes): no rclpy signal handler, so the 
 from typing import Callable, List, Optional, Sequence
 
 import rclpy
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -60,6 +64,19 @@ def run_node(make_node: Callable[[], Node], name: str,
         rclpy.try_shutdown()
         stop.release()
     return code
+
+
+def no_publisher_events() -> PublisherEventCallbacks:
+    """
+    Return publisher event callbacks that create no event handler.
+
+    By default rclpy gives every publisher two QoS event handlers (incompatible QoS,
+    incompatible type) that only log. Each is a waitable the executor handles in Python
+    on every wait-set build (about 4 us each here), and the nodes build one or two per
+    lockstep cycle. A QoS mismatch is still logged by the subscription's handler on the
+    other side (rclpy and rclcpp subscriptions have it by default, and so do ours).
+    """
+    return PublisherEventCallbacks(use_default_callbacks=False)
 
 
 class PrivateNode:

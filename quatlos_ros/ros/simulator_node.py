@@ -111,6 +111,11 @@ UNIT_TOLERANCE = 1e-3
 MAX_SURGE = 5.0
 #: Throttle period of repeated warnings, s.
 THROTTLE_S = 5.0
+#: Lockstep answer-timer ticks per ``lockstep_timeout``: the timer runs freely and a
+#: timeout is noticed within 1 / LOCKSTEP_CHECKS of it. Restarting it on every
+#: publication instead wakes the executor once more per cycle (``Timer.reset`` triggers
+#: a guard condition), a whole extra wait-set build in the lockstep cycle.
+LOCKSTEP_CHECKS = 4
 
 _STATE_TEXT = '[' + ', '.join(STATE_NAMES) + ']'
 
@@ -263,12 +268,22 @@ class SimulatorNode(Node):
         self._next_trail_ns = self._step_clock.start_ns
         self._params.guard(self._apply_parameters)
 
-        qos = parameters.qos_default()
-        self._odom_pub = self.create_publisher(Odometry, names.ODOM, qos)
-        self._clock_pub = (self.create_publisher(ClockMsg, names.CLOCK, qos)
+        # Reused messages (publish() serialises at once): a new Odometry per cycle costs
+        # more than the physics.
+        self._odom_msg = Odometry()
+        self._clock_msg = ClockMsg()
+        # No QoS event handlers on the publishers (runtime.no_publisher_events): each is
+        # one more waitable in every wait-set build of the lockstep cycle.
+        qos, events = parameters.qos_default(), runtime.no_publisher_events()
+        self._odom_pub = self.create_publisher(Odometry, names.ODOM, qos,
+                                               event_callbacks=events)
+        self._clock_pub = (self.create_publisher(ClockMsg, names.CLOCK, qos,
+                                                 event_callbacks=events)
                            if p['publish_clock'] else None)
-        self._trail_pub = self.create_publisher(Path, names.TRAJECTORY, qos)
-        self._diag_pub = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS, qos)
+        self._trail_pub = self.create_publisher(Path, names.TRAJECTORY, qos,
+                                                event_callbacks=events)
+        self._diag_pub = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS, qos,
+                                               event_callbacks=events)
         self.create_subscription(QuaternionStamped, names.DESIRED_ATTITUDE,
                                  self._on_desired_attitude, qos)
         self.create_subscription(Float64, names.DESIRED_SURGE, self._on_desired_surge, qos)
@@ -281,7 +296,8 @@ class SimulatorNode(Node):
         # running: the stepping timer.
         if self._lockstep is not None:
             self._step_timer = self.create_timer(
-                float(p['lockstep_timeout']), self._on_lockstep_timeout, clock=self._steady)
+                float(p['lockstep_timeout']) / LOCKSTEP_CHECKS, self._on_lockstep_timeout,
+                clock=self._steady)
             self.get_logger().info(
                 f'lockstep: holding at t={self.sim_time:.3f} s until a desired_attitude '
                 f"answers (republishing odometry every {p['lockstep_timeout']} s)")
@@ -356,28 +372,30 @@ class SimulatorNode(Node):
 
     # ------------------------------------------------------------------ publishing
 
-    def _odometry(self) -> Odometry:
+    def _odometry(self, stamp_ns: int) -> Odometry:
+        """Return the reused odometry message, filled with the state stamped ``stamp_ns``."""
         p = self._p
         sim = self._sim
-        nu = np.asarray(sim.nu, dtype=float)   # (u, v, w, q, r)
-        stamp = conversions.nanoseconds_to_stamp(self.stamp_ns)
-        return conversions.make_odometry(
-            stamp, p['world_frame'], p['body_frame'],
-            np.asarray(sim.position, dtype=float).tolist(),
-            [float(c) for c in sim.attitude], nu[:3].tolist(),
-            [0.0, float(nu[3]), float(nu[4])])
+        nu = sim.nu.tolist()                   # (u, v, w, q, r)
+        msg = self._odom_msg
+        conversions.fill_odometry(msg, stamp_ns, p['world_frame'], p['body_frame'],
+                                  sim.position.tolist(), sim.attitude, nu[:3],
+                                  (0.0, nu[3], nu[4]))
+        return msg
 
     def _publish_state(self) -> None:
         """Publish /clock then odometry for the current simulation time."""
         t_ns = self.stamp_ns
         if self._clock_pub is not None:
-            self._clock_pub.publish(ClockMsg(clock=conversions.nanoseconds_to_stamp(t_ns)))
-        self._odom_pub.publish(self._odometry())
+            stamp = self._clock_msg.clock
+            stamp.sec, stamp.nanosec = divmod(t_ns, 1_000_000_000)
+            self._clock_pub.publish(self._clock_msg)
+        self._odom_pub.publish(self._odometry(t_ns))
         self._counters[SIMULATOR_ODOMETRY_PUBLISHED] += 1
         if self._lockstep is not None:
-            # The deadline from a time read before the timer restarts: never after it.
-            self._lockstep.published(t_ns, self._steady.now().nanoseconds)
-            self._step_timer.reset()
+            # The steady clock of the answer timer (CLOCK_MONOTONIC), read without
+            # building an rclpy Time.
+            self._lockstep.published(t_ns, time.monotonic_ns())
 
     def _sample_trail(self) -> None:
         if self.sim_time_ns < self._next_trail_ns:
@@ -452,7 +470,7 @@ class SimulatorNode(Node):
             self._callback_error(exc)
 
     def _lockstep_timeout(self) -> None:
-        action = self._lockstep.timeout(self._steady.now().nanoseconds)
+        action = self._lockstep.timeout(time.monotonic_ns())
         if action is Action.REPUBLISH:
             # Hold: no guidance yet (or idle guidance); do not move the vehicle.
             self._counters['hold_republish'] += 1
@@ -494,8 +512,8 @@ class SimulatorNode(Node):
                 self._reject(SIMULATOR_REJECTED_ATTITUDES, reason)
                 return
             q = conversions.msg_to_quaternion(msg.quaternion)
-            n = math.sqrt(sum(c * c for c in q))
-            q = tuple(c / n for c in q)
+            n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+            q = (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
             lockstep = self._lockstep
             if lockstep is None:
                 self._command = q
