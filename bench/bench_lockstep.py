@@ -42,7 +42,6 @@ SETUPS: Dict[str, Tuple[str, bool]] = {
     'bare_with_clock': ('bare', True),
     'nodes_without_clock': ('nodes', False),
     'bare_without_clock': ('bare', False),
-    'bare_events_executor': ('bare_events', True),
 }
 #: A path long enough that the measured window lies inside the mission (about 1,580 m).
 PATH_WAYPOINTS = 80
@@ -89,11 +88,10 @@ class Pair:
                 'simulator_node', NS, {'lockstep': True, 'publish_clock': clock}, source,
                 domain)
         else:
-            extra = ['--events-executor'] if self.kind == 'bare_events' else []
             self.procs['guidance'] = harness.spawn_script(
-                'echo_node.py', NS, (['--clock'] if clock else []) + extra, domain)
+                'echo_node.py', NS, ['--clock'] if clock else [], domain)
             self.procs['simulator'] = harness.spawn_script(
-                'pinger_node.py', NS, ([] if clock else ['--no-clock']) + extra, domain)
+                'pinger_node.py', NS, [] if clock else ['--no-clock'], domain)
         self.sampler = harness.OdometrySampler(NS, domain=domain)
 
     def logs(self) -> str:
@@ -303,7 +301,7 @@ def run(quick: bool = False, results_dir: Optional[str] = None, source: bool = F
     if quick:
         rounds, settle, window, setups, number = 2, 0.1, 0.4, list(SETUPS)[:2], 20
     else:
-        rounds, settle, window, setups, number = 12, 0.1, 0.6, list(SETUPS), 500
+        rounds, settle, window, setups, number = 12, 0.2, 1.2, list(SETUPS), 500
     profile = (not quick) if profile is None else profile
     with tempfile.TemporaryDirectory(prefix='bench-lockstep-') as folder:
         runs, profiles, alive = measure_pairs(

@@ -10,7 +10,7 @@ QoS of rclpy's ``use_sim_time`` clock subscription (best effort, depth 1) and ke
 latest time: the guidance side of the bare lockstep pair (``pinger_node.py``). Run it like
 the real nodes::
 
-    python bench/echo_node.py [--bare | --interface] [--clock] [--events-executor] \
+    python bench/echo_node.py [--bare | --interface] [--clock] \
         --ros-args -r __ns:=/echo
 """
 
@@ -21,7 +21,7 @@ from typing import List, Optional
 from geometry_msgs.msg import QuaternionStamped
 from nav_msgs.msg import Odometry
 import rclpy
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -88,19 +88,6 @@ class EchoNode(Node):
         self._pub.publish(out)
 
 
-def make_executor(flags: List[str]) -> Executor:
-    """
-    Return the executor: rclpy's SingleThreadedExecutor (what the package's nodes spin).
-
-    ``--events-executor``: rclpy's experimental C++ EventsExecutor instead, to show what
-    the executor itself costs.
-    """
-    if '--events-executor' in flags:
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor()
-    return SingleThreadedExecutor()
-
-
 def main(args: Optional[List[str]] = None) -> int:
     """Spin the echo node until SIGINT / SIGTERM."""
     for key, value in loopback.LOOPBACK_ENV.items():
@@ -114,7 +101,7 @@ def main(args: Optional[List[str]] = None) -> int:
     try:
         node = EchoNode(bare='--bare' in flags, interface='--interface' in flags,
                         clock='--clock' in flags)
-        executor = make_executor(flags)
+        executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -4,14 +4,16 @@ Baseline of the lockstep benchmark: the simulator's side of the exchange, no sim
 It does what ``simulator_node`` does in lockstep with ``publish_clock``, minus the vehicle:
 publish ``/clock`` then ``odom`` stamped t_k, wait for the ``desired_attitude`` stamped
 exactly t_k, advance t by one odometry period (0.1 s), publish again; before the first
-answer it republishes every second. Same QoS as the simulator (reliable, volatile,
+answer it republishes every second (a free-running steady timer, like the
+simulator's answer timer, which is never restarted: a restart wakes the executor once
+more per cycle). Same QoS as the simulator (reliable, volatile,
 depth 10 on all three topics), one pre-built Odometry whose stamp alone changes. Paired
 with ``echo_node.py --clock`` it is a bare rclpy ping-pong pair doing the demo's
 exchange. The parameter ``paused`` (bool) halts the exchange and, set back to false,
 resumes it at once (through the parameter services every rclpy node has, so no entity
 is added)::
 
-    python bench/pinger_node.py [--no-clock] [--events-executor] --ros-args -r __ns:=/bare
+    python bench/pinger_node.py [--no-clock] --ros-args -r __ns:=/bare
 """
 
 import os
@@ -22,7 +24,7 @@ from geometry_msgs.msg import QuaternionStamped
 from nav_msgs.msg import Odometry
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
@@ -47,8 +49,9 @@ class PingerNode(Node):
         self._clock_pub = self.create_publisher(ClockMsg, names.CLOCK, qos) if clock else None
         self.create_subscription(QuaternionStamped, names.DESIRED_ATTITUDE, self._on_answer,
                                  qos)
-        self._timer = self.create_timer(HOLD_S, self._publish,
-                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(HOLD_S, self._on_hold_timer,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._answered = False
         self._t_ns = 0
         self._odom = Odometry()
         self._odom.header.frame_id = names.WORLD_FRAME
@@ -70,8 +73,14 @@ class PingerNode(Node):
         stamp = msg.header.stamp
         if self._paused or stamp.sec * 1_000_000_000 + stamp.nanosec != self._t_ns:
             return
+        self._answered = True
         self._t_ns += STEP_NS
         self._publish()
+
+    def _on_hold_timer(self) -> None:
+        if not self._answered:
+            self._publish()
+        self._answered = False
 
     def _publish(self) -> None:
         if self._paused:
@@ -82,20 +91,6 @@ class PingerNode(Node):
             self._clock_msg.clock = stamp
             self._clock_pub.publish(self._clock_msg)
         self._odom_pub.publish(self._odom)
-        self._timer.reset()
-
-
-def make_executor(flags: List[str]) -> Executor:
-    """
-    Return the executor: rclpy's SingleThreadedExecutor (what the package's nodes spin).
-
-    ``--events-executor``: rclpy's experimental C++ EventsExecutor instead, to show what
-    the executor itself costs.
-    """
-    if '--events-executor' in flags:
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor()
-    return SingleThreadedExecutor()
 
 
 def main(args: Optional[List[str]] = None) -> int:
@@ -110,7 +105,7 @@ def main(args: Optional[List[str]] = None) -> int:
     flags = sys.argv[1:]
     try:
         node = PingerNode(clock='--no-clock' not in flags)
-        executor = make_executor(flags)
+        executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
