@@ -332,6 +332,14 @@ def run(quick: bool = False, results_dir: Optional[str] = None, source: bool = F
         common.figure('real_time_factor', 'lockstep: real-time factor (demo set-up)', rtf,
                       'sim s / wall s'),
     ]
+    pair_cpu = {name: cpu[name]['simulator']['total'] + cpu[name]['guidance']['total']
+                for name in ('nodes_with_clock', 'bare_with_clock')}
+    # CPU per cycle of both processes: less sensitive to the load of a shared machine
+    # than cycles/s (a ping-pong pair's cycle is at least its two processes' CPU).
+    figures.append(common.figure(
+        'cpu_per_cycle_over_bare', 'lockstep: CPU per cycle, both processes, /clock',
+        pair_cpu['nodes_with_clock'], 'µs', pair_cpu['bare_with_clock'],
+        'bare rclpy ping-pong pair'))
     if ratio_no_clock:
         figures.append(common.figure(
             'cycles_per_s_over_bare_without_clock', 'lockstep: nodes cycles/s without /clock',

@@ -36,6 +36,9 @@ BENCHMARKS = {
     'scaling': ('bench_scaling.py', True, 480),
     'lockstep': ('bench_lockstep.py', True, 480),
 }
+# The vectorised fleet (issue 13, item 2) comes from its own branch: run it once it is here.
+if os.path.exists(os.path.join(os.path.dirname(os.path.abspath(__file__)), 'bench_fleet.py')):
+    BENCHMARKS['fleet'] = ('bench_fleet.py', False, 900)
 
 
 def run_one(name: str, quick: bool, results_dir: str, source: bool) -> int:
