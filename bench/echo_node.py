@@ -16,7 +16,7 @@ the real nodes::
 
 import os
 import sys
-from typing import List, Optional
+from typing import Callable, List, Optional
 
 from geometry_msgs.msg import QuaternionStamped
 from nav_msgs.msg import Odometry
@@ -88,8 +88,14 @@ class EchoNode(Node):
         self._pub.publish(out)
 
 
-def main(args: Optional[List[str]] = None) -> int:
-    """Spin the echo node until SIGINT / SIGTERM."""
+def spin_baseline(make_node: Callable[[List[str]], Node],
+                  args: Optional[List[str]] = None) -> int:
+    """
+    Spin ``make_node(flags)`` until SIGINT / SIGTERM; refuse to start off loopback.
+
+    The baseline nodes' process (this one and ``pinger_node.py``): rclpy's
+    SingleThreadedExecutor, what the package's nodes spin.
+    """
     for key, value in loopback.LOOPBACK_ENV.items():
         if os.environ.get(key) != value:
             print(f'refusing to start: {key} must be {value!r} (DDS on loopback)',
@@ -97,10 +103,8 @@ def main(args: Optional[List[str]] = None) -> int:
             return 2
     rclpy.init(args=args)
     node = None
-    flags = sys.argv[1:]
     try:
-        node = EchoNode(bare='--bare' in flags, interface='--interface' in flags,
-                        clock='--clock' in flags)
+        node = make_node(sys.argv[1:])
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
@@ -111,6 +115,13 @@ def main(args: Optional[List[str]] = None) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def main(args: Optional[List[str]] = None) -> int:
+    """Spin the echo node until SIGINT / SIGTERM."""
+    return spin_baseline(lambda flags: EchoNode(
+        bare='--bare' in flags, interface='--interface' in flags, clock='--clock' in flags),
+        args)
 
 
 if __name__ == '__main__':

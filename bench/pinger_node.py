@@ -16,20 +16,17 @@ is added)::
     python bench/pinger_node.py [--no-clock] --ros-args -r __ns:=/bare
 """
 
-import os
 import sys
 from typing import List, Optional
 
+import echo_node
 from geometry_msgs.msg import QuaternionStamped
 from nav_msgs.msg import Odometry
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from quatlos_ros.ros import loopback  # noqa: I100 (the package after the ROS imports)
-from quatlos_ros.ros import names
+from quatlos_ros.ros import names  # noqa: I100 (the package after the ROS imports)
 from quatlos_ros.ros import parameters
 
 #: Simulation time per cycle, ns: the simulator's default odometry period (10 Hz).
@@ -95,26 +92,8 @@ class PingerNode(Node):
 
 def main(args: Optional[List[str]] = None) -> int:
     """Spin the pinger until SIGINT / SIGTERM."""
-    for key, value in loopback.LOOPBACK_ENV.items():
-        if os.environ.get(key) != value:
-            print(f'refusing to start: {key} must be {value!r} (DDS on loopback)',
-                  file=sys.stderr)
-            return 2
-    rclpy.init(args=args)
-    node = None
-    flags = sys.argv[1:]
-    try:
-        node = PingerNode(clock='--no-clock' not in flags)
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return echo_node.spin_baseline(lambda flags: PingerNode(clock='--no-clock' not in flags),
+                                   args)
 
 
 if __name__ == '__main__':
