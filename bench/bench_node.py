@@ -14,7 +14,7 @@ this process sends Odometry with a unique stamp and times the answer that carrie
 - Latency: ping-pong round trips (one message in flight), in interleaved blocks
   (guidance, echo, echo, guidance, ...): p50, p90, p99, max and the ratios to the echo.
 - Node CPU per message (psutil user+sys of the node process over a windowed stream).
-- Sustained rate: guidance and echo climb a ladder of odometry rates together (500 Hz to
+- Sustained rate: guidance and echo climb a ladder of odometry rates together (125 Hz to
   8 kHz in 19 % steps, 2 s each, answers counted against messages sent): each one's
   highest rate with no dropped answer, and their ratio (issue 13, item 5: >= 0.9). The
   measurer's achieved send rate is reported too: above it the sender, not the node, is
@@ -212,8 +212,9 @@ def rate_run(m: harness.Measurer, name: str, rate: float, duration: float,
             'sender_kept_up': achieved >= 0.95 * rate}
 
 
-#: The rate ladder, Hz: 2^(1/4) steps (19 %) from 500 Hz to 8 kHz.
-RATE_LADDER = [round(500.0 * 2.0 ** (k / 4.0)) for k in range(17)]
+#: The rate ladder, Hz: 2^(1/4) steps (19 %) from 125 Hz to 8 kHz (a loaded 2-core
+#: machine may not send 500 Hz steadily: the ladder must start below that).
+RATE_LADDER = [round(125.0 * 2.0 ** (k / 4.0)) for k in range(25)]
 
 
 def rate_ladder(m: harness.Measurer, names: Sequence[str], rates: Sequence[float],
