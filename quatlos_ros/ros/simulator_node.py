@@ -58,7 +58,9 @@ Modes.
   odometry every ``lockstep_timeout`` s, so the vehicle does not move before the mission
   starts and an idle system costs no CPU. *After the first answer* a missing answer for
   ``lockstep_timeout`` s falls back to the last command, advances, logs (throttled)
-  ``lockstep timeout at t=…, using last command`` and counts it. ``sim/reset`` re-arms the
+  ``lockstep timeout at t=…, using last command`` and counts it. A timeout is noticed
+  within a quarter of ``lockstep_timeout`` of its deadline (the steady answer timer ticks
+  four times per timeout and is never restarted). ``sim/reset`` re-arms the
   hold. The handshake itself is :class:`~quatlos_ros.ros.lockstep.Lockstep` (ROS-free);
   this node only wires it to the subscription, the publishers and a steady-clock timer.
 
@@ -292,8 +294,8 @@ class SimulatorNode(Node):
         self._rtf_mark = (time.monotonic(), self.sim_time)
         self._measured_rtf = 0.0
         self.create_timer(1.0, self._on_slow_timer, clock=self._steady)
-        # Lockstep: the answer timer, reset on every publication (no polling). Free
-        # running: the stepping timer.
+        # Lockstep: the answer timer, free running (LOCKSTEP_CHECKS); the handshake keeps
+        # the deadline. Free running: the stepping timer.
         if self._lockstep is not None:
             self._step_timer = self.create_timer(
                 float(p['lockstep_timeout']) / LOCKSTEP_CHECKS, self._on_lockstep_timeout,
