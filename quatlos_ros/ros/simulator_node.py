@@ -64,7 +64,9 @@ Modes.
   odometry every ``lockstep_timeout`` s, so the vehicle does not move before the mission
   starts and an idle system costs no CPU. *After the first answer* a missing answer for
   ``lockstep_timeout`` s falls back to the last command, advances, logs (throttled)
-  ``lockstep timeout at t=…, using last command`` and counts it. ``sim/reset`` re-arms the
+  ``lockstep timeout at t=…, using last command`` and counts it. A timeout is noticed
+  within a quarter of ``lockstep_timeout`` of its deadline (the steady answer timer ticks
+  four times per timeout and is never restarted). ``sim/reset`` re-arms the
   hold. The handshake itself is :class:`~quatlos_ros.ros.lockstep.Lockstep` (ROS-free);
   this node only wires it to the subscription, the publishers and a steady-clock timer.
 
@@ -129,6 +131,11 @@ UNIT_TOLERANCE = 1e-3
 MAX_SURGE = 5.0
 #: Throttle period of repeated warnings, s.
 THROTTLE_S = 5.0
+#: Lockstep answer-timer ticks per ``lockstep_timeout``: the timer runs freely and a
+#: timeout is noticed within 1 / LOCKSTEP_CHECKS of it. Restarting it on every
+#: publication instead wakes the executor once more per cycle (``Timer.reset`` triggers
+#: a guard condition), a whole extra wait-set build in the lockstep cycle.
+LOCKSTEP_CHECKS = 4
 
 _STATE_TEXT = '[' + ', '.join(STATE_NAMES) + ']'
 
@@ -348,12 +355,22 @@ class SimulatorNode(Node):
         self._next_trail_ns = self._step_clock.start_ns
         self._params.guard(self._apply_parameters)
 
-        qos = parameters.qos_default()
-        self._odom_pub = self.create_publisher(Odometry, names.ODOM, qos)
-        self._clock_pub = (self.create_publisher(ClockMsg, names.CLOCK, qos)
+        # Reused messages (publish() serialises at once): a new Odometry per cycle costs
+        # more than the physics.
+        self._odom_msg = Odometry()
+        self._clock_msg = ClockMsg()
+        # No QoS event handlers on the publishers (runtime.no_publisher_events): each is
+        # one more waitable in every wait-set build of the lockstep cycle.
+        qos, events = parameters.qos_default(), runtime.no_publisher_events()
+        self._odom_pub = self.create_publisher(Odometry, names.ODOM, qos,
+                                               event_callbacks=events)
+        self._clock_pub = (self.create_publisher(ClockMsg, names.CLOCK, qos,
+                                                 event_callbacks=events)
                            if p['publish_clock'] else None)
-        self._trail_pub = self.create_publisher(Path, names.TRAJECTORY, qos)
-        self._diag_pub = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS, qos)
+        self._trail_pub = self.create_publisher(Path, names.TRAJECTORY, qos,
+                                                event_callbacks=events)
+        self._diag_pub = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS, qos,
+                                               event_callbacks=events)
         self.create_subscription(QuaternionStamped, names.DESIRED_ATTITUDE,
                                  self._on_desired_attitude, qos)
         self.create_subscription(Float64, names.DESIRED_SURGE, self._on_desired_surge, qos)
@@ -362,11 +379,12 @@ class SimulatorNode(Node):
         self._rtf_mark = (time.monotonic(), self.sim_time)
         self._measured_rtf = 0.0
         self.create_timer(1.0, self._on_slow_timer, clock=self._steady)
-        # Lockstep: the answer timer, reset on every publication (no polling). Free
-        # running: the stepping timer.
+        # Lockstep: the answer timer, free running (LOCKSTEP_CHECKS); the handshake keeps
+        # the deadline. Free running: the stepping timer.
         if self._lockstep is not None:
             self._step_timer = self.create_timer(
-                float(p['lockstep_timeout']), self._on_lockstep_timeout, clock=self._steady)
+                float(p['lockstep_timeout']) / LOCKSTEP_CHECKS, self._on_lockstep_timeout,
+                clock=self._steady)
             self.get_logger().info(
                 f'lockstep: holding at t={self.sim_time:.3f} s until a desired_attitude '
                 f"answers (republishing odometry every {p['lockstep_timeout']} s)")
@@ -451,29 +469,32 @@ class SimulatorNode(Node):
         return tuple(a + b for a, b in zip(self._saturation_before,
                                            self._sim.saturation_counts))
 
-    def _odometry(self) -> Odometry:
+    def _odometry(self, stamp_ns: int) -> Odometry:
+        """Return the reused odometry message, filled with the state stamped ``stamp_ns``."""
         p = self._p
         sim = self._sim
         state = sim.state_tuple                # (x, y, z, theta, psi, u, v, w, q, r)
         attitude = sim.attitude
         # odometry_velocity: over ground, relative to the water, or none (zeros).
         linear = self._sensed(state[5:8], attitude) or (0.0, 0.0, 0.0)
-        stamp = conversions.nanoseconds_to_stamp(self.stamp_ns)
-        return conversions.make_odometry(
-            stamp, p['world_frame'], p['body_frame'], state[:3],
-            attitude, linear, (0.0, state[8], state[9]))
+        msg = self._odom_msg
+        conversions.fill_odometry(msg, stamp_ns, p['world_frame'], p['body_frame'],
+                                  state[:3], attitude, linear, (0.0, state[8], state[9]))
+        return msg
 
     def _publish_state(self) -> None:
         """Publish /clock then odometry for the current simulation time."""
         t_ns = self.stamp_ns
         if self._clock_pub is not None:
-            self._clock_pub.publish(ClockMsg(clock=conversions.nanoseconds_to_stamp(t_ns)))
-        self._odom_pub.publish(self._odometry())
+            stamp = self._clock_msg.clock
+            stamp.sec, stamp.nanosec = divmod(t_ns, 1_000_000_000)
+            self._clock_pub.publish(self._clock_msg)
+        self._odom_pub.publish(self._odometry(t_ns))
         self._counters[SIMULATOR_ODOMETRY_PUBLISHED] += 1
         if self._lockstep is not None:
-            # The deadline from a time read before the timer restarts: never after it.
-            self._lockstep.published(t_ns, self._steady.now().nanoseconds)
-            self._step_timer.reset()
+            # The steady clock of the answer timer (CLOCK_MONOTONIC), read without
+            # building an rclpy Time.
+            self._lockstep.published(t_ns, time.monotonic_ns())
 
     def _sample_trail(self) -> None:
         if self.sim_time_ns < self._next_trail_ns:
@@ -550,7 +571,7 @@ class SimulatorNode(Node):
             self._callback_error(exc)
 
     def _lockstep_timeout(self) -> None:
-        action = self._lockstep.timeout(self._steady.now().nanoseconds)
+        action = self._lockstep.timeout(time.monotonic_ns())
         if action is Action.REPUBLISH:
             # Hold: no guidance yet (or idle guidance); do not move the vehicle.
             self._counters['hold_republish'] += 1
@@ -592,8 +613,8 @@ class SimulatorNode(Node):
                 self._reject(SIMULATOR_REJECTED_ATTITUDES, reason)
                 return
             q = conversions.msg_to_quaternion(msg.quaternion)
-            n = math.sqrt(sum(c * c for c in q))
-            q = tuple(c / n for c in q)
+            n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+            q = (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
             lockstep = self._lockstep
             if lockstep is None:
                 self._command = q
