@@ -3,9 +3,8 @@ Test-wide set-up: DDS on loopback, the ament index, a private ROS domain.
 
 Standard library only (``pytest test/unit`` runs with numpy alone): ``quatlos_ros.ros``
 and its ``loopback`` module import nothing from ROS (Hypothesis is used when installed).
-This runs before any test module
-imports rclpy, so every node the tests create in process, and every process they spawn
-(they inherit os.environ), stays on 127.0.0.1.
+This runs before any test module imports rclpy, so every node the tests create in process,
+and every process they spawn (they inherit os.environ), stays on 127.0.0.1.
 """
 
 import os
