@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass, field
 import math
 import os
 import time as _time
-from typing import Any, Callable, Dict, List, Optional, Sequence
+from typing import Any, Callable, Dict, List, NamedTuple, Optional, Sequence
 
 import numpy as np
 
@@ -274,30 +274,34 @@ def run_mission(waypoints: Sequence[Sequence[float]], *,
     return _fly(MissionSpec(waypoints, **{k: v for k, v in given.items() if v is not None}))
 
 
-def _fly(spec: MissionSpec) -> MissionResult:
-    """Fly ``spec`` (module level: executors pickle it by name)."""
+class _Prepared(NamedTuple):
+    """What a flight needs before its first step (:func:`_prepare`)."""
+
+    guidance: Guidance
+    warnings: List[str]
+    max_duration: float
+    max_updates: int
+    settings: Dict[str, Any]
+
+
+def _prepare(spec: MissionSpec, position: Sequence[float]) -> _Prepared:
+    """Set the guidance on ``spec``'s path from ``position``; the run's limits, settings."""
     setup, run = spec.vehicle, spec.run
     guidance = Guidance(spec.guidance)
+    warnings = list(guidance.set_path(spec.waypoints, position=position))
     u_d = run.surge_speed
-    substeps = spec.substeps
-    initial_state = spec.initial_state
-    sim = AUVSimulator(params=setup.params, gains=setup.gains, current_ned=setup.current_ned,
-                       initial_state=initial_state, physics_rate=setup.physics_rate,
-                       current_schedule=setup.current_schedule)
-    warnings = list(guidance.set_path(spec.waypoints, position=sim.position))
-    wp = guidance.waypoints
     max_duration = run.max_duration
     if max_duration is None:
+        wp = guidance.waypoints
         length = float(np.sum(np.linalg.norm(np.diff(wp, axis=0), axis=1)))
         max_duration = 60.0 + 3.0 * length / max(abs(u_d), 0.1)
-    g_rate = run.guidance_rate
-    max_updates = int(math.floor(max_duration * g_rate + 1e-9))
+    max_updates = int(math.floor(max_duration * run.guidance_rate + 1e-9))
     settings = {
         **asdict(spec.guidance),
         'current_ned': setup.current_ned, 'current_schedule': setup.current_schedule,
-        'initial_state': initial_state,
+        'initial_state': spec.initial_state,
         'physics_rate': setup.physics_rate, 'vehicle': setup.params.name,
-        'surge_speed': u_d, 'guidance_rate': g_rate, 'max_duration': max_duration,
+        'surge_speed': u_d, 'guidance_rate': run.guidance_rate, 'max_duration': max_duration,
         'stop_on_complete': run.stop_on_complete,
         'velocity_feedback': run.velocity_feedback,
         'actuator_limits': {
@@ -306,40 +310,115 @@ def _fly(spec: MissionSpec) -> MissionResult:
                                       setup.params.max_reverse_thrust),
             'max_fin_angle': setup.params.max_fin_angle},
     }
+    return _Prepared(guidance, warnings, max_duration, max_updates, settings)
 
-    # One sample per guidance step, recorded as flat lists of floats (``extend``) and
-    # turned into arrays once at the end: much cheaper than arrays of tuples. The
-    # simulator's fast path: its state / attitude / tau tuples themselves (no copies), a
+
+class _Record:
+    """
+    One sample per guidance step, as flat lists of floats (``extend``), arrays at the end.
+
+    Much cheaper than arrays of tuples; ``scalars`` holds (y_e, z_e, x_e, segment,
+    distance_to_go) per sample.
+    """
+
+    __slots__ = ('states', 'attitudes', 'desired', 'los_points', 'taus', 'estimates',
+                 'scalars')
+
+    def __init__(self) -> None:
+        """Start empty."""
+        self.states, self.attitudes, self.desired, self.los_points = [], [], [], []
+        self.taus, self.estimates, self.scalars = [], [], []
+
+    def add(self, state, attitude, out, tau) -> None:
+        """Record one sample: the state, attitude and actuators before the step, ``out``."""
+        self.states.extend(state)
+        self.attitudes.extend(attitude)
+        self.desired.extend(out.quaternion)
+        self.los_points.extend(out.los_point)
+        self.taus.extend(tau)
+        self.estimates.extend(out.drift_estimate)
+        self.scalars.extend((out.cross_track_error, out.vertical_track_error,
+                             out.along_track_error, out.segment, out.distance_to_go))
+
+    def result(self, spec: MissionSpec, prepared: _Prepared, k: int,
+               completion_time: Optional[float], wall: float, pitch_limit_count: int,
+               ) -> MissionResult:
+        """Return the :class:`MissionResult` of ``k + 1`` samples (the last at step k)."""
+        run = spec.run
+        dt_g = 1.0 / run.guidance_rate
+        completed = completion_time is not None
+        warnings = list(prepared.warnings)
+        if pitch_limit_count:
+            warnings.append(f'pitch bound of {math.degrees(spec.vehicle.params.max_pitch):.1f} '
+                            f'deg hit in {pitch_limit_count} physics steps; the attitude '
+                            'there is clipped, not physical')
+        if not completed:
+            warnings.append(f'mission not completed within {prepared.max_duration:.1f} s')
+        n = k + 1
+        t = np.arange(n) * dt_g             # = k * dt_g, as in the loop
+        state_rows = np.array(self.states, dtype=float).reshape(n, vehicle.STATE_SIZE)
+        columns = np.array(self.scalars, dtype=float).reshape(n, 5).T
+        guidance = prepared.guidance
+        return MissionResult(
+            t=t,
+            position=state_rows[:, :3].copy(),
+            attitude=np.array(self.attitudes, dtype=float).reshape(n, 4),
+            velocity=state_rows[:, 5:].copy(),
+            desired_attitude=np.array(self.desired, dtype=float).reshape(n, 4),
+            cross_track_error=columns[0].copy(),
+            vertical_track_error=columns[1].copy(),
+            along_track_error=columns[2].copy(),
+            active_segment=np.array(self.scalars[3::5], dtype=int),
+            los_point=np.array(self.los_points, dtype=float).reshape(n, 3),
+            distance_to_go=columns[4].copy(),
+            tau=np.array(self.taus, dtype=float).reshape(n, 3),
+            waypoints=np.array(guidance.waypoints, dtype=float),
+            completed=completed,
+            completion_time=completion_time,
+            duration=float(k * dt_g),
+            wall_time=wall,
+            pitch_limit_count=pitch_limit_count,
+            settings=prepared.settings,
+            warnings=warnings,
+            convergence_threshold=run.convergence_threshold,
+            spec=spec,
+            drift_estimate=np.array(self.estimates, dtype=float).reshape(n, 4),
+            flown_path=guidance.flown_path(),
+        )
+
+
+def _fly(spec: MissionSpec) -> MissionResult:
+    """Fly ``spec`` (module level: executors pickle it by name)."""
+    setup, run = spec.vehicle, spec.run
+    u_d = run.surge_speed
+    substeps = spec.substeps
+    sim = AUVSimulator(params=setup.params, gains=setup.gains, current_ned=setup.current_ned,
+                       initial_state=spec.initial_state, physics_rate=setup.physics_rate,
+                       current_schedule=setup.current_schedule)
+    prepared = _prepare(spec, sim.position)
+    max_updates = prepared.max_updates
+    # The simulator's fast path: its state / attitude / tau tuples themselves (no copies), a
     # command normalised here once per step, ``step(n)`` for the physics in between.
-    states, attitudes, desired, los_points, taus, estimates = [], [], [], [], [], []
-    scalars = []        # (y_e, z_e, x_e, segment, distance_to_go) per sample
+    record = _Record()
+    add = record.add
     sensed = _velocity_feedback(run.velocity_feedback, setup.current_ned,
                                 None if setup.current_schedule is None else sim)
     complete = PathState.COMPLETE
-    completed = False
     completion_time = None
     stop_on_complete = run.stop_on_complete
-    step_guidance = guidance.step
+    step_guidance = prepared.guidance.step
     command = sim.set_command_unchecked
     run_physics = sim.step
     normalize = quaternion.normalize
-    dt_g = 1.0 / g_rate
+    dt_g = 1.0 / run.guidance_rate
     wall0 = _time.perf_counter()
     k = 0
     while True:
         s = sim.state_tuple
         att = sim.attitude
         out = step_guidance(s[:3], sensed(s[5:8], att), att, k * dt_g)
-        states.extend(s)
-        attitudes.extend(att)
-        desired.extend(out.quaternion)
-        los_points.extend(out.los_point)
-        taus.extend(sim.last_tau_tuple)
-        estimates.extend(out.drift_estimate)
-        scalars.extend((out.cross_track_error, out.vertical_track_error,
-                        out.along_track_error, out.segment, out.distance_to_go))
-        if out.state is complete and not completed:
-            completed = True
+        add(s, att, out, sim.last_tau_tuple)
+        if out.state is complete and completion_time is None:
             completion_time = k * dt_g
             if stop_on_complete:
                 break
@@ -349,43 +428,7 @@ def _fly(spec: MissionSpec) -> MissionResult:
         run_physics(substeps)
         k += 1
     wall = _time.perf_counter() - wall0
-
-    if sim.pitch_limit_count:
-        warnings.append(f'pitch bound of {math.degrees(sim.params.max_pitch):.1f} deg hit '
-                        f'in {sim.pitch_limit_count} physics steps; the attitude there is '
-                        'clipped, not physical')
-    if not completed:
-        warnings.append(f'mission not completed within {max_duration:.1f} s')
-    n = k + 1
-    t = np.arange(n) * dt_g             # = k * dt_g, as in the loop
-    state_rows = np.array(states, dtype=float).reshape(n, vehicle.STATE_SIZE)
-    columns = np.array(scalars, dtype=float).reshape(n, 5).T
-    return MissionResult(
-        t=t,
-        position=state_rows[:, :3].copy(),
-        attitude=np.array(attitudes, dtype=float).reshape(n, 4),
-        velocity=state_rows[:, 5:].copy(),
-        desired_attitude=np.array(desired, dtype=float).reshape(n, 4),
-        cross_track_error=columns[0].copy(),
-        vertical_track_error=columns[1].copy(),
-        along_track_error=columns[2].copy(),
-        active_segment=np.array(scalars[3::5], dtype=int),
-        los_point=np.array(los_points, dtype=float).reshape(n, 3),
-        distance_to_go=columns[4].copy(),
-        tau=np.array(taus, dtype=float).reshape(n, 3),
-        waypoints=np.array(wp, dtype=float),
-        completed=completed,
-        completion_time=completion_time,
-        duration=float(k * dt_g),
-        wall_time=wall,
-        pitch_limit_count=sim.pitch_limit_count,
-        settings=settings,
-        warnings=warnings,
-        convergence_threshold=run.convergence_threshold,
-        spec=spec,
-        drift_estimate=np.array(estimates, dtype=float).reshape(n, 4),
-        flown_path=guidance.flown_path(),
-    )
+    return record.result(spec, prepared, k, completion_time, wall, sim.pitch_limit_count)
 
 
 def _velocity_feedback(kind: str, current_ned: Sequence[float],
@@ -441,11 +484,16 @@ def _processes(specs: List[MissionSpec], workers: Optional[int]) -> List[Mission
         return _run_on(pool, specs)
 
 
-#: How ``run_missions`` can run a list of missions; a new backend (e.g. a vectorised
-#: fleet, all vehicles in one numpy integration) registers here.
+def _vectorized(specs: List[MissionSpec], workers: Optional[int]) -> List[MissionResult]:
+    from quatlos_ros.sim.fleet import run_fleet     # it imports this module
+    return run_fleet(specs, workers)
+
+
+#: How ``run_missions`` can run a list of missions; a new backend registers here.
 BACKENDS: Dict[str, Callable[[List[MissionSpec], Optional[int]], List[MissionResult]]] = {
     'serial': _serial,
     'processes': _processes,
+    'vectorized': _vectorized,
 }
 
 

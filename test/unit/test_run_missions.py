@@ -69,9 +69,9 @@ def test_no_missions_give_no_results():
 
 
 def test_an_unknown_backend_is_refused_listing_the_supported_ones(sweep):
-    with pytest.raises(ValueError, match="backend must be one of 'serial', 'processes'; "
-                                         "got 'vectorized'"):
-        run_missions(sweep, backend='vectorized')
+    with pytest.raises(ValueError, match="backend must be one of 'serial', 'processes', "
+                                         "'vectorized'; got 'gpu'"):
+        run_missions(sweep, backend='gpu')
 
 
 @pytest.mark.parametrize('kwargs, match', [
