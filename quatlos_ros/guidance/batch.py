@@ -12,7 +12,7 @@ uses ``sqrt``). Large inputs are evaluated in chunks of :data:`BATCH_CHUNK` rows
 """
 
 import functools
-from typing import NamedTuple, Tuple
+from typing import NamedTuple, Tuple, Union
 
 import numpy as np
 
@@ -46,11 +46,12 @@ def _chunked(batch_law):
             return batch_law(p, *args, **kwargs)
 
         def rows(a, lo, hi):
-            # Per-row arrays (wp_from, wp_to, velocities, attitudes of shape (N, k)) are
-            # sliced; scalars and single segments (3,) are shared by every chunk.
+            # Per-row arrays (wp_from, wp_to, velocities, attitudes of shape (N, k),
+            # lookaheads (N,)) are sliced; scalars and single segments (3,) are shared by
+            # every chunk (a chunked call has N > 3 rows).
             if isinstance(a, (list, tuple, np.ndarray)):
                 arr = np.asarray(a, dtype=float)
-                if arr.ndim == 2 and len(arr) == n:
+                if arr.ndim in (1, 2) and len(arr) == n:
                     return arr[lo:hi]
             return a
         out = None
@@ -125,6 +126,16 @@ def _batch_geometry(positions, wp_from, wp_to, attitudes):
 # The shared tails: lookahead triangles, compensations, quaternion and LOS point
 
 
+def _lookaheads(name: str, value) -> Union[float, np.ndarray]:
+    """Return a lookahead (m): one for every row, or an array (N,) of one per row."""
+    if np.ndim(value) == 0:
+        return check_lookahead(name, value)
+    a = np.asarray(value, dtype=float)
+    if a.ndim != 1 or not np.all(np.isfinite(a) & (a > 0.0)):
+        raise ValueError(f'{name} must be finite distances > 0 m, one per row, got {value!r}')
+    return a
+
+
 def _lookahead(delta: float, error: np.ndarray):
     """(cos, sin) of atan(error / delta) from its triangle, per row (MATH.md §5.1)."""
     return lookahead_cos_sin(delta, error, np.sqrt)
@@ -177,9 +188,13 @@ def coupled_batch(positions, wp_from, wp_to, lookahead_h: float, lookahead_v: fl
                   min_speed: float = DEFAULT_MIN_SPEED,
                   compensate_sideslip: bool = True,
                   compensate_angle_of_attack: bool = True) -> LOSBatch:
-    """Vectorised :func:`~quatlos_ros.guidance.los.coupled` (MATH.md §3.3, §5)."""
-    delta_h = check_lookahead('lookahead_h', lookahead_h)
-    delta_v = check_lookahead('lookahead_v', lookahead_v)
+    """
+    Vectorised :func:`~quatlos_ros.guidance.los.coupled` (MATH.md §3.3, §5).
+
+    ``lookahead_h`` and ``lookahead_v`` (m): one for all rows, or one per row, (N,).
+    """
+    delta_h = _lookaheads('lookahead_h', lookahead_h)
+    delta_v = _lookaheads('lookahead_v', lookahead_v)
     p0, c_h, s_h, c_v, s_v, x_e, y_e, z_e, direction = _batch_geometry(
         positions, wp_from, wp_to, attitudes)
     c_psi, s_psi = angle_sum(c_h, s_h, *_lookahead(delta_h, -y_e))   # pi_h + phi

@@ -445,6 +445,20 @@ class PathManager:
         return self._geometry.array.copy()
 
     @property
+    def segment_table(self) -> np.ndarray:
+        """
+        Return the per-segment quantities, one row per segment (a copy); (0, 22) if idle.
+
+        Columns: ``ax ay az bx by bz ux uy uz l uhx uhy lh rest rest_h x0 x1 xh0 xh1 end
+        tix tiy`` (:meth:`update` reads the active row: the segment's end points, unit
+        direction, length, horizontal ones, what is flown after it, where its straight part
+        starts and ends, whether a fillet follows and its entry point; m).
+        """
+        if self._geometry is None:
+            return np.zeros((0, 22))
+        return self._geometry.table.copy()
+
+    @property
     def progress(self) -> Optional[PathProgress]:
         """Return the latest :class:`PathProgress`, or ``None`` when idle."""
         return self._progress

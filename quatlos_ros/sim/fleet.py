@@ -2,39 +2,45 @@
 A vectorised fleet: many closed-loop missions in one numpy RK4 (MATH.md §7).
 
 :func:`run_fleet` is ``run_missions(specs, backend='vectorized')``. It flies the same
-missions as :func:`quatlos_ros.sim.missions.run_mission`, with the same
-:class:`~quatlos_ros.sim.missions.MissionResult` for each, but the physics of all the
-vehicles of a group advances together: the autopilot, the actuators (clip, thrust lag,
-fin rate limit) and the RK4 of the 5-DOF model are numpy expressions over the fleet axis,
-elementwise the scalar model's operations in its order
-(:func:`quatlos_ros.sim.vehicle.batch_derivative`), so the results equal the serial ones
-to rounding (``np.sin`` and ``math.sin`` may differ in the last bit).
+missions as :func:`quatlos_ros.sim.missions.run_mission` and returns the same
+:class:`~quatlos_ros.sim.missions.MissionResult` for each, but the vehicles of a group
+advance together: the autopilot (:class:`quatlos_ros.sim.autopilot.Autopilot`), the
+actuators (clip, thrust lag, fin rate limit) and the RK4 of the 5-DOF model
+(:class:`quatlos_ros.sim.vehicle.BatchModel`) are numpy expressions over the fleet axis.
+The results equal the serial ones to rounding: the model's force sums are one matrix
+product here, and ``np.sin`` may differ from ``math.sin`` in the last bit.
 
-Grouping: one integration per (plant parameters, physics rate, guidance rate); within a
-group every other setting may differ per vehicle: autopilot gains, current (constant or
+Groups: one integration per (plant parameters, physics rate, guidance rate). Within a
+group everything else may differ per vehicle: autopilot gains, current (constant or
 scheduled), initial state, surge set-point, duration, stop rule, velocity feedback and
 every guidance setting. Missions of different lengths finish independently: a vehicle
-whose mission is over (complete with ``stop_on_complete``, or at its ``max_duration``) is
-taken out of the arrays and no longer integrated.
+whose mission is over (complete with ``stop_on_complete``, or at its ``max_duration``)
+leaves the arrays and is no longer integrated.
 
-The guidance of each vehicle (path manager, fillets, LOS / ILOS / ALOS law, estimators,
-time-varying lookahead, command filter: :class:`quatlos_ros.guidance.Guidance`) runs per
-vehicle at the guidance rate on the vehicle's own object, exactly as in a serial run: it
-is called ``substeps`` times less often than the physics and takes about an eighth of a
-serial mission's time (cProfile), so every guidance setting is supported without a
-second implementation of the path logic. A current schedule is evaluated per vehicle in
-Python at each physics step (only for the vehicles that have one). Nothing falls back
-to a serial flight.
+Guidance, at the guidance rate, in one of two ways per vehicle:
 
-``workers`` > 1 splits the groups' vehicles over that many processes (each a vectorised
-fleet of its share); the results are the same.
+- vectorised (:func:`vectorised_guidance` says which): plain LOS (``law='los'``) in the
+  coupled mode and the quaternion representation, constant lookaheads, no fillets
+  (``turn_radius`` 0), no command filter, ground or no velocity feedback. The path
+  manager's switching rule and progress run over the fleet on each path's own
+  :attr:`quatlos_ros.guidance.path.PathManager.segment_table`, the law is
+  :func:`quatlos_ros.guidance.batch.coupled_batch` with a lookahead per row, once per
+  distinct set of the other law settings (compensations, min_speed, feedback);
+- per vehicle, everything else (ILOS / ALOS and their estimators, fillets, the
+  time-varying lookahead, the command filter, the other modes and the Euler
+  representation, water-relative velocity feedback): the vehicle's own
+  :class:`quatlos_ros.guidance.Guidance`, called exactly as the serial runner calls it.
+  It is about an eighth of a serial mission's time (cProfile), so these vehicles still
+  gain the vectorised physics.
 
-Every ``MissionResult`` field is produced as the serial runner does, from the same
-per-sample signals, except ``wall_time``: the fleet's wall-clock time is shared evenly by
-the vehicles of its group (so ``real_time_factor`` is per vehicle of the fleet).
+A current schedule is evaluated per vehicle at each physics step (only for the vehicles
+that have one). Nothing falls back to a serial flight.
+
+Every ``MissionResult`` field is produced from the same per-sample signals as the
+serial runner's, except ``wall_time``: a group's wall-clock time is shared evenly by its
+vehicles (so ``real_time_factor`` is per vehicle of the fleet).
 """
 
-from concurrent.futures import ProcessPoolExecutor
 import math
 import time as _time
 from typing import Dict, List, Optional, Sequence, Tuple
@@ -42,7 +48,10 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from quatlos_ros.guidance import quaternion
-from quatlos_ros.guidance.path import PathState
+from quatlos_ros.guidance.batch import coupled_batch
+from quatlos_ros.guidance.estimators import DriftEstimate
+from quatlos_ros.guidance.geometry import segment_angles
+from quatlos_ros.guidance.path import PathManager, PathState
 from quatlos_ros.sim import vehicle
 from quatlos_ros.sim.autopilot import Autopilot
 from quatlos_ros.sim.config import MissionSpec
@@ -50,28 +59,46 @@ from quatlos_ros.sim.current import CurrentSchedule
 from quatlos_ros.sim.missions import _prepare, _Record, _velocity_feedback, MissionResult
 from quatlos_ros.sim.simulator import checked_initial_state
 
-#: The per-vehicle arrays of a :class:`_Fleet`, compacted together when vehicles finish.
-_ARRAYS = (
-    # state (x, y, z, theta, psi, u, v, w, q, r), attitude, actuators, current
-    'x0', 'x1', 'x2', 'x3', 'x4', 'x5', 'x6', 'x7', 'x8', 'x9', 'qw', 'qx', 'qy', 'qz',
-    'thrust', 'rudder', 'stern', 'cn', 'ce', 'cd', 'limits',
-    # the command: desired attitude (pitch-limited), whether it was limited, surge
-    'dw', 'dx', 'dy', 'dz', 'clipped', 'thrust_ff', 'u_d',
+#: The per-vehicle (column) arrays of a :class:`_Fleet`, compacted when vehicles finish.
+_COLUMNS = (
+    # the command: pitch-limited set-point as given to the attitude error, and surge
+    'clipped', 'thrust_ff', 'u_d',
     # autopilot state: integrators and the set-point rate estimate (MATH.md §7.12)
-    'pitch_integral', 'surge_integral', 'ref_w', 'ref_x', 'ref_y', 'ref_z', 'has_ref',
-    'base_w', 'base_x', 'base_y', 'base_z', 'has_base', 'ref_interval', 'ref_elapsed',
-    'q_ref', 'r_ref',
+    'pitch_integral', 'surge_integral', 'has_ref', 'has_base', 'ref_interval',
+    'ref_elapsed', 'q_ref', 'r_ref', 'q_ref_used', 'limits',
     # autopilot constants per vehicle (its gains on the group's plant)
     'kp_pitch', 'kd_pitch', 'ki_pitch', 'm_trim', 'bgz', 'bgx', 'kp_yaw', 'kd_yaw',
-    'u_min', 'kp_surge', 'ki_surge', 't_max', 't_min', 'sin_max_pitch', 'rate_ff',
-    'max_rate_sq', 'max_interval',
+    'u_min', 'u_min_sq', 'kp_surge', 'ki_surge', 't_max', 't_min', 'sin_max_pitch',
+    'rate_ff', 'max_rate_sq', 'max_interval',
+    # vectorised guidance: tier, path state and the law's settings group
+    'vector', 'segment', 'last', 'complete', 'completed', 'radius', 'length', 'rest', 'x1', 'stop',
+    'lookahead_h', 'lookahead_v',
+    'law_group', 'max_updates', 'stop_on_complete',
     # which vehicle each column is
     'ids')
+#: The (rows, N) arrays: state, attitude, actuators, current, set-point (and its
+#: previous samples), attitude-error rows, segment start, end and unit direction.
+_BLOCKS = ('s', 'att', 'act', 'current', 'ref', 'base', 'error_rows', 'wp_a', 'wp_b',
+           'wp_u')
+_BOOL = frozenset(('clipped', 'has_ref', 'has_base', 'rate_ff', 'vector', 'complete',
+                   'completed', 'stop', 'stop_on_complete'))
+_INT = frozenset(('limits', 'segment', 'last', 'law_group', 'max_updates', 'ids'))
 
 
-def _group_key(spec: MissionSpec) -> Tuple:
-    """Return what must match for two specs to share an integration."""
-    return spec.vehicle.params, spec.vehicle.physics_rate, spec.run.guidance_rate
+def vectorised_guidance(spec: MissionSpec) -> bool:
+    """Return True if the fleet evaluates ``spec``'s guidance vectorised (module doc)."""
+    g = spec.guidance
+    return (g.mode == 'coupled' and g.representation == 'quaternion' and g.law == 'los'
+            and g.command_filter_bandwidth == 0.0 and g.turn_radius == 0.0
+            and g.lookahead_horizontal_decay == 0.0 and g.lookahead_vertical_decay == 0.0
+            and spec.run.velocity_feedback in ('ground', 'none'))
+
+
+def _law_settings(spec: MissionSpec) -> Tuple:
+    """Return what one ``coupled_batch`` call must share (the lookaheads are per row)."""
+    g = spec.guidance
+    return (g.min_speed, g.compensate_sideslip, g.compensate_angle_of_attack,
+            spec.run.velocity_feedback == 'ground')
 
 
 class _ScheduledCurrent:
@@ -97,64 +124,122 @@ class _Fleet:
         p = first.vehicle.params
         self.specs = specs
         self.params = p
+        self.model = vehicle.BatchModel(p)
         self.dt = 1.0 / first.vehicle.physics_rate
         self.substeps = first.substeps
         self.dt_g = 1.0 / first.run.guidance_rate
         self.steps = 0                      # physics steps so far
         self.time = 0.0                     # s, = steps * dt as the simulator has it
-        self.derivative = vehicle.batch_derivative(p)
-        self.m_fin, self.n_fin, self.fin_max = p.M_uuds, p.N_uudr, p.max_fin_angle
-        columns: Dict[str, list] = {name: [] for name in _ARRAYS}
+        h = self.dt
+        tau = p.thrust_time_constant
+        self.lag = (math.exp(-0.5 * h / tau), math.exp(-h / tau)) if tau > 0.0 else None
+        self.fin_step = None if math.isinf(p.fin_rate) else p.fin_rate * h
+        self.act_low = np.array([[-p.max_reverse_thrust], [-p.max_fin_angle],
+                                 [-p.max_fin_angle]])
+        self.act_high = -self.act_low
+        self.act_high[0, 0] = p.max_thrust
+        self.fin_gain = np.array([[p.M_uuds], [p.N_uudr]])  # moment per u|u| rad (pitch, yaw)
+        self.fin_less = not self.fin_gain.all()     # a plant without a fin: no fin command
+        self.restoring = False
+        columns: Dict[str, list] = {name: [] for name in _COLUMNS}
+        blocks: Dict[str, list] = {name: [] for name in _BLOCKS}
         self.autopilots, self.schedules, self.prepared, self.records = [], [], [], []
-        self.sensed = []
+        self.sensed, self.tables = [], []
+        law_groups: Dict[Tuple, int] = {}
         for i, spec in enumerate(specs):
             setup, run = spec.vehicle, spec.run
             s0 = checked_initial_state(spec.initial_state, p)
             s0 = s0[:4] + (vehicle.wrap_angle(s0[4]),) + s0[5:]
-            for j, value in enumerate(s0):
-                columns[f'x{j}'].append(value)
-            for name, value in zip(('qw', 'qx', 'qy', 'qz'), vehicle.attitude_quaternion(s0)):
-                columns[name].append(value)
-            for name, value in zip(('thrust', 'rudder', 'stern'),
-                                   vehicle.trim_actuators(p, s0)):
-                columns[name].append(value)
-            for name, value in zip(('cn', 'ce', 'cd'), setup.current_ned):
-                columns[name].append(value)
+            blocks['s'].append(s0)
+            blocks['att'].append(vehicle.attitude_quaternion(s0))
+            blocks['act'].append(tuple(vehicle.trim_actuators(p, s0)))
+            blocks['current'].append(setup.current_ned)
+            blocks['ref'].append((1.0, 0.0, 0.0, 0.0))
+            blocks['base'].append((1.0, 0.0, 0.0, 0.0))
+            blocks['error_rows'].append((0.0,) * 12)
             ap = Autopilot(setup.gains, p)
             self.autopilots.append(ap)
+            self.restoring |= ap._restoring
             g = setup.gains
             u_d = run.surge_speed
+            prepared = _prepare(spec, s0[:3])
+            self.prepared.append(prepared)
+            self.records.append(_Record())
+            vector = vectorised_guidance(spec)
+            table = None
+            wp_a = wp_b = wp_u = (0.0, 0.0, 0.0)
+            path = {'segment': 0, 'last': 0, 'radius': 0.0, 'length': 0.0, 'rest': 0.0,
+                    'x1': 0.0}
+            if vector:
+                cfg = spec.guidance
+                manager = PathManager(cfg.acceptance_radius, cfg.end_behavior)
+                manager.set_path(spec.waypoints, s0[:3],
+                                 start_from_current_position=cfg.start_from_current_position,
+                                 select_by_projection=cfg.select_segment_by_projection)
+                table = manager.segment_table
+                k = manager.segment
+                row = table[k]
+                wp_a, wp_b, wp_u = tuple(row[0:3]), tuple(row[3:6]), tuple(row[6:9])
+                path = {'segment': k, 'last': len(table) - 1, 'radius': cfg.acceptance_radius,
+                        'length': row[9], 'rest': row[13], 'x1': row[16]}
+            self.tables.append(table)
+            blocks['wp_a'].append(wp_a)
+            blocks['wp_b'].append(wp_b)
+            blocks['wp_u'].append(wp_u)
             constants = {
                 'kp_pitch': g.kp_pitch, 'kd_pitch': ap._kd_pitch, 'ki_pitch': g.ki_pitch,
                 'm_trim': ap._m_trim, 'bgz': ap._bgz, 'bgx': ap._bgx, 'kp_yaw': g.kp_yaw,
-                'kd_yaw': ap._kd_yaw, 'u_min': ap._u_min, 'kp_surge': g.kp_surge,
-                'ki_surge': g.ki_surge, 't_max': ap._t_max, 't_min': ap._t_min,
-                'sin_max_pitch': ap._sin_max_pitch, 'rate_ff': g.rate_feedforward,
-                'max_rate_sq': g.max_reference_rate ** 2,
+                'kd_yaw': ap._kd_yaw, 'u_min': ap._u_min, 'u_min_sq': ap._u_min * ap._u_min,
+                'kp_surge': g.kp_surge, 'ki_surge': g.ki_surge, 't_max': ap._t_max,
+                't_min': ap._t_min, 'sin_max_pitch': ap._sin_max_pitch,
+                'rate_ff': g.rate_feedforward, 'max_rate_sq': g.max_reference_rate ** 2,
                 'max_interval': g.max_reference_interval,
                 'thrust_ff': (ap._ff_lin + ap._ff_quad * abs(u_d)) * u_d, 'u_d': u_d,
-                'ids': i}
-            for name, value in constants.items():
-                columns[name].append(value)
-            for name in _ARRAYS:
-                if len(columns[name]) == i:
-                    columns[name].append(0.0)
+                'vector': vector, 'stop': spec.guidance.end_behavior == 'stop',
+                'lookahead_h': spec.guidance.lookahead_horizontal,
+                'lookahead_v': spec.guidance.lookahead_vertical,
+                'law_group': law_groups.setdefault(_law_settings(spec), len(law_groups)),
+                'max_updates': prepared.max_updates,
+                'stop_on_complete': run.stop_on_complete, 'ids': i, **path}
+            for name in _COLUMNS:
+                columns[name].append(constants.get(name, 0.0))
             schedule = None
             if setup.current_schedule is not None:
                 schedule = CurrentSchedule(setup.current_ned, setup.current_schedule)
             self.schedules.append(schedule)
-            self.prepared.append(_prepare(spec, s0[:3]))
-            self.records.append(_Record())
             self.sensed.append(_velocity_feedback(
                 run.velocity_feedback, setup.current_ned,
                 None if schedule is None else _ScheduledCurrent(schedule, self)))
-        for name in _ARRAYS:
-            kind = (int if name in ('ids', 'limits') else
-                    bool if name in ('has_ref', 'has_base', 'clipped', 'rate_ff') else float)
+        self.law_settings = {group: settings for settings, group in law_groups.items()}
+        for name in _COLUMNS:
+            kind = bool if name in _BOOL else int if name in _INT else float
             setattr(self, name, np.array(columns[name], dtype=kind))
+        for name in _BLOCKS:
+            setattr(self, name, np.array(blocks[name], dtype=float).T.copy())
+        self.scheduled = any(s is not None for s in self.schedules)
+        self.still_water = not self.scheduled and not self.current.any()
         self.completion: List[Optional[float]] = [None] * len(specs)
         self.last_step = [0] * len(specs)
         self.final_limits = [0] * len(specs)
+        self.samples: List[Tuple[np.ndarray, ...]] = []     # (ids, s, att, act) per step
+        self.guided: List[Tuple[np.ndarray, ...]] = []      # the vectorised guidance's
+        self._partition()
+
+    def _partition(self) -> None:
+        """
+        Index the columns by guidance tier and law settings (after a compaction).
+
+        A selection of every column is a slice (views, not copies: the common case).
+        """
+        self.scalar_columns = np.flatnonzero(~self.vector)
+        self.vector_columns = np.flatnonzero(self.vector)
+        self.vector_count = self.vector_columns.size
+        self.vector_select = (slice(None) if self.vector_count == self.ids.size
+                              else self.vector_columns)
+        groups = self.law_group[self.vector_columns]
+        values = np.unique(groups).tolist()
+        self.law_columns = [(self.law_settings[g], slice(None) if len(values) == 1
+                             else np.flatnonzero(groups == g)) for g in values]
 
     # ------------------------------------------------------------------ the loop
 
@@ -162,94 +247,153 @@ class _Fleet:
         """Fly every mission of the group to its end; return the results in order."""
         wall0 = _time.perf_counter()
         k = 0
-        complete = PathState.COMPLETE
-        normalize = quaternion.normalize
         while self.ids.size:
             stamp = k * self.dt_g
-            states = np.array((self.x0, self.x1, self.x2, self.x3, self.x4, self.x5,
-                               self.x6, self.x7, self.x8, self.x9)).T.tolist()
-            attitudes = np.array((self.qw, self.qx, self.qy, self.qz)).T.tolist()
-            taus = np.array((self.thrust, self.rudder, self.stern)).T.tolist()
-            keep = np.ones(self.ids.size, dtype=bool)
-            commands = []
-            for j, i in enumerate(self.ids.tolist()):
-                s = tuple(states[j])
-                att = tuple(attitudes[j])
-                prepared = self.prepared[i]
-                out = prepared.guidance.step(s[:3], self.sensed[i](s[5:8], att), att, stamp)
-                self.records[i].add(s, att, out, taus[j])
-                run = self.specs[i].run
-                if out.state is complete and self.completion[i] is None:
-                    self.completion[i] = stamp
-                    if run.stop_on_complete:
-                        keep[j] = False
-                        continue
-                if k >= prepared.max_updates:
-                    keep[j] = False
-                    continue
-                commands.append(normalize(out.quaternion))
-            if not keep.all():
-                self._finish(np.flatnonzero(~keep), k)
-                self._compact(keep)
+            self.samples.append((self.ids, self.s.copy(), self.att.copy(), self.act.copy()))
+            commands = np.empty((4, self.ids.size))
+            finished = np.zeros(self.ids.size, dtype=bool)
+            if self.scalar_columns.size:
+                self._scalar_guidance(k, stamp, commands, finished)
+            if self.vector_count:
+                self._vector_guidance(k, stamp, commands, finished)
+            if finished.any():
+                for j in np.flatnonzero(finished).tolist():
+                    i = int(self.ids[j])
+                    self.last_step[i] = k
+                    self.final_limits[i] = int(self.limits[j])
+                keep = ~finished
+                for name in _COLUMNS:
+                    setattr(self, name, getattr(self, name)[keep])
+                for name in _BLOCKS:
+                    setattr(self, name, getattr(self, name)[:, keep])
+                commands = commands[:, keep]
+                self._partition()
                 if not self.ids.size:
                     break
-            self._command(np.array(commands).T)
+            self._command(commands)
             for _ in range(self.substeps):
                 self._physics_step()
             self.time = self.steps * self.dt
             k += 1
         wall = _time.perf_counter() - wall0
-        share = wall / len(self.specs)
-        limits = self.final_limits
-        return [self.records[i].result(spec, self.prepared[i], self.last_step[i],
-                                       self.completion[i], share, limits[i])
-                for i, spec in enumerate(self.specs)]
+        return self._results(wall)
 
-    def _finish(self, columns: np.ndarray, k: int) -> None:
-        """Note the last step and the pitch-bound count of the vehicles at ``columns``."""
-        for j in columns.tolist():
-            i = int(self.ids[j])
-            self.last_step[i] = k
-            self.final_limits[i] = int(self.limits[j])
+    def _scalar_guidance(self, k: int, stamp: float, commands: np.ndarray,
+                         finished: np.ndarray) -> None:
+        """Step the per-vehicle guidance objects (the serial runner's calls)."""
+        cols = self.scalar_columns
+        states = self.s[:, cols].T.tolist()
+        attitudes = self.att[:, cols].T.tolist()
+        complete = PathState.COMPLETE
+        normalize = quaternion.normalize
+        for j, i, s, att in zip(cols.tolist(), self.ids[cols].tolist(), states, attitudes):
+            att = tuple(att)
+            prepared = self.prepared[i]
+            out = prepared.guidance.step(tuple(s[:3]), self.sensed[i](tuple(s[5:8]), att),
+                                         att, stamp)
+            self.records[i].add((), (), out, ())
+            if out.state is complete and self.completion[i] is None:
+                self.completion[i] = stamp
+                if self.specs[i].run.stop_on_complete:
+                    finished[j] = True
+                    continue
+            if k >= prepared.max_updates:
+                finished[j] = True
+                continue
+            commands[:, j] = normalize(out.quaternion)
 
-    def _compact(self, keep: np.ndarray) -> None:
-        """Drop the columns of the vehicles whose missions are over."""
-        for name in _ARRAYS:
-            setattr(self, name, getattr(self, name)[keep])
+    def _vector_guidance(self, k: int, stamp: float, commands: np.ndarray,
+                         finished: np.ndarray) -> None:
+        """Path manager and plain LOS over the vectorised columns (MATH.md §3.3, §5, §6)."""
+        cols = self.vector_select
+        index = self.vector_columns
+        p = self.s[0:3, cols]
+        a = self.wp_a[:, cols]
+        u = self.wp_u[:, cols]
+        following = ~self.complete[cols]
+        # The switching rule x_e >= l - R (PathManager.update), as often as it holds.
+        while True:
+            along = (p[0] - a[0]) * u[0] + (p[1] - a[1]) * u[1] + (p[2] - a[2]) * u[2]
+            hit = following & (along >= self.length[cols] - self.radius[cols])
+            if not hit.any():
+                break
+            for j in np.flatnonzero(hit).tolist():
+                c = index[j]
+                if self.segment[c] == self.last[c]:
+                    self.complete[c] = True
+                    following[j] = False
+                    continue
+                self.segment[c] += 1
+                row = self.tables[int(self.ids[c])][self.segment[c]]
+                self.wp_a[:, c], self.wp_b[:, c], self.wp_u[:, c] = row[0:3], row[3:6], row[6:9]
+                self.length[c], self.rest[c], self.x1[c] = row[9], row[13], row[16]
+                a[:, j], u[:, j] = row[0:3], row[6:9]
+        complete = ~following
+        to_go = np.where(complete, 0.0, np.maximum(self.x1[cols] - along, 0.0)
+                         + self.rest[cols])
+        wp_b = self.wp_b[:, cols]
+        segment = self.segment[cols]
+        ids = self.ids[cols]
+        n = self.vector_count
+        q, los = np.empty((4, n)), np.empty((3, n))
+        x_e, y_e, z_e = np.empty(n), np.empty(n), np.empty(n)
+        positions, attitudes = p.T, self.att[:, cols].T
+        velocities = self.s[5:8, cols].T
+        d_h, d_v = self.lookahead_h[cols], self.lookahead_v[cols]
+        for (min_speed, sideslip, attack, ground), rows in self.law_columns:
+            cmd = coupled_batch(positions[rows], a.T[rows], wp_b.T[rows], d_h[rows], d_v[rows],
+                                velocities[rows] if ground else None, attitudes[rows],
+                                min_speed=min_speed, compensate_sideslip=sideslip,
+                                compensate_angle_of_attack=attack)
+            q[:, rows] = cmd.quaternion.T
+            x_e[rows], y_e[rows], z_e[rows] = (cmd.along_track_error, cmd.cross_track_error,
+                                               cmd.vertical_track_error)
+            los[:, rows] = cmd.los_point.T
+        hold = complete & self.stop[cols]
+        for j in np.flatnonzero(hold).tolist():
+            # end behaviour 'stop': level on the last segment's azimuth (MATH.md §6)
+            c_h, s_h, _, _ = segment_angles(a[:, j], wp_b[:, j], tuple(attitudes[j]))
+            q[:, j] = quaternion.from_cos_sin(c_h, s_h, 1.0, 0.0)
+        self.guided.append((ids, q, x_e, y_e, z_e, los, segment.copy(), to_go))
+        newly = complete & ~self.completed[cols]
+        if newly.any():
+            self.completed[index[newly]] = True
+            for i in ids[newly].tolist():
+                self.completion[i] = stamp
+        done = (newly & self.stop_on_complete[cols]) | (k >= self.max_updates[cols])
+        finished[cols] = done
+        w, x, y, z = q
+        n = np.sqrt(w * w + x * x + y * y + z * z)
+        commands[:, cols] = q / n
 
     # ------------------------------------------------------------------ the autopilot
 
     def _command(self, q_desired: np.ndarray) -> None:
         """
-        Take the new set-points (4, N) unit: ``Autopilot.set_reference`` per column.
+        Take the new set-points (4, N), unit: ``Autopilot.set_reference`` per column.
 
         Also clips each set-point's pitch to ``max_pitch_command`` once (the command is
         held over the physics steps; the scalar autopilot clips it at each), per vehicle
-        with the scalar autopilot's own ``_limit_pitch``.
+        with the scalar autopilot's own ``_limit_pitch``, and lays out the rows of the
+        attitude error ``q* ⊗ q_d`` (w, y, z) for :meth:`_autopilot`.
         """
-        dw, dx, dy, dz = q_desired
-        same = (self.has_ref & (dw == self.ref_w) & (dx == self.ref_x)
-                & (dy == self.ref_y) & (dz == self.ref_z))
-        new = ~same
+        ref, base = self.ref, self.base
+        new = ~(self.has_ref & np.all(q_desired == ref, axis=0))
         take = new & ((self.ref_elapsed > 0.0) | ~self.has_ref)
-        self.base_w = np.where(take, self.ref_w, self.base_w)
-        self.base_x = np.where(take, self.ref_x, self.base_x)
-        self.base_y = np.where(take, self.ref_y, self.base_y)
-        self.base_z = np.where(take, self.ref_z, self.base_z)
+        base[:, take] = ref[:, take]
         self.has_base = np.where(take, self.has_ref, self.has_base)
         self.ref_interval = np.where(take, self.ref_elapsed, self.ref_interval)
-        self.ref_w = np.where(new, dw, self.ref_w)
-        self.ref_x = np.where(new, dx, self.ref_x)
-        self.ref_y = np.where(new, dy, self.ref_y)
-        self.ref_z = np.where(new, dz, self.ref_z)
+        ref[:, new] = q_desired[:, new]
         self.has_ref = self.has_ref | new
         self.ref_elapsed = np.where(new, 0.0, self.ref_elapsed)
         h = self.ref_interval
-        ok = (new & self.rate_ff & self.has_base & (h > 0.0) & (h <= self.max_interval))
+        ok = new & self.rate_ff & self.has_base & (h > 0.0) & (h <= self.max_interval)
         # omega_d = 2 vec(q_base* ⊗ q_d) / h, the short way round (MATH.md (7.21))
-        bw, bx, by, bz = self.base_w, self.base_x, self.base_y, self.base_z
+        bw, bx, by, bz = base
+        dw, dx, dy, dz = q_desired
         h_safe = np.where(ok, h, 1.0)
-        k = np.where(bw * dw + bx * dx + by * dy + bz * dz >= 0.0, 2.0 / h_safe, -2.0 / h_safe)
+        k = np.where(bw * dw + bx * dx + by * dy + bz * dz >= 0.0, 2.0 / h_safe,
+                     -2.0 / h_safe)
         q_rate = k * (bw * dy + bx * dz - by * dw - bz * dx)
         r_rate = k * (bw * dz - bx * dy + by * dx - bz * dw)
         ok &= q_rate * q_rate + r_rate * r_rate <= self.max_rate_sq
@@ -258,64 +402,69 @@ class _Fleet:
         # the pitch-command limit (trig-free: sin(theta_d) = 2 (w y - x z), zero roll)
         sd = 2.0 * (dw * dy - dx * dz)
         clipped = (sd > self.sin_max_pitch) | (sd < -self.sin_max_pitch)
-        d = np.array(q_desired)
+        d = q_desired.copy()
         for j in np.flatnonzero(clipped).tolist():
             ap = self.autopilots[int(self.ids[j])]
             d[:, j] = ap._limit_pitch(*d[:, j].tolist(), float(sd[j]))
-        self.dw, self.dx, self.dy, self.dz = d
         self.clipped = clipped
+        self.q_ref_used = np.where(clipped, 0.0, self.q_ref)   # the clipped pitch holds
+        dw, dx, dy, dz = d
+        # e_w = q . d, e_y = q . (d_y, d_z, -d_w, -d_x), e_z = q . (d_z, -d_y, d_x, -d_w)
+        self.error_rows = np.array((dw, dx, dy, dz, dy, dz, -dw, -dx, dz, -dy, dx, -dw))
+        self.two_interval = 2.0 * self.ref_interval
 
-    def _autopilot(self, u: np.ndarray, q: np.ndarray, r: np.ndarray
-                   ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return (thrust N, rudder rad, stern plane rad): ``Autopilot.update_fast``."""
+    def _autopilot(self) -> np.ndarray:
+        """Return the commands (3, N), thrust N, rudder, stern plane rad (``update_fast``)."""
         dt = self.dt
-        # the set-points' rates, until they expire
+        u, q, r = self.s[5], self.s[8], self.s[9]
+        # the set-points' rates, until they expire (two intervals after their set-point)
         self.ref_elapsed = self.ref_elapsed + dt
-        expired = (self.ref_elapsed > 2.0 * self.ref_interval) & (
-            (self.q_ref != 0.0) | (self.r_ref != 0.0))
+        expired = self.ref_elapsed > self.two_interval
         if expired.any():
             self.q_ref = np.where(expired, 0.0, self.q_ref)
             self.r_ref = np.where(expired, 0.0, self.r_ref)
-        q_ref = np.where(self.clipped, 0.0, self.q_ref)     # the clipped pitch holds
-        qw, qx, qy, qz = self.qw, self.qx, self.qy, self.qz
-        dw, dx, dy, dz = self.dw, self.dx, self.dy, self.dz
-        # q_e = q* ⊗ q_d
-        ew = qw * dw + qx * dx + qy * dy + qz * dz
-        ey = qw * dy + qx * dz - qy * dw - qz * dx
-        ez = qw * dz - qx * dy + qy * dx - qz * dw
-        k = np.where(ew >= 0.0, 2.0, -2.0)
-        e_pitch = k * ey
+            self.q_ref_used = np.where(self.clipped, 0.0, self.q_ref)
+        att = self.att
+        e_w, e_y, e_z = (self.error_rows.reshape(3, 4, -1) * att).sum(axis=1)
+        k = np.where(e_w >= 0.0, 2.0, -2.0)
+        e_pitch = k * e_y
+        # fin effectiveness u|u| and rate-gain speed (held at min_schedule_speed and below)
         au = abs(u)
-        fast = au > self.u_min
-        fin = np.where(fast, u * au, self.u_min * self.u_min)
-        au = np.where(fast, au, self.u_min)
-        m_cmd = (self.kp_pitch * e_pitch - self.kd_pitch * au * (q - q_ref)
+        fin = np.where(au > self.u_min, u * au, self.u_min_sq)
+        au = np.maximum(au, self.u_min)
+        moments = np.empty((2, u.size))
+        m_cmd = (self.kp_pitch * e_pitch - self.kd_pitch * au * (q - self.q_ref_used)
                  + self.ki_pitch * self.pitch_integral + self.m_trim)
-        sth = 2.0 * (qw * qy - qx * qz)
-        cth2 = 1.0 - sth * sth
-        cth = np.where(cth2 > 0.0, np.sqrt(np.maximum(cth2, 0.0)), 0.0)
-        m_cmd = m_cmd + (self.bgz * sth + self.bgx * cth)
-        b = self.m_fin * fin
-        lim = abs(b) * self.fin_max
-        high, low = m_cmd > lim, m_cmd < -lim
-        integrate = np.where(high, e_pitch < 0.0, np.where(low, e_pitch > 0.0, True))
-        self.pitch_integral = np.where(integrate, self.pitch_integral + e_pitch * dt,
-                                       self.pitch_integral)
-        m_cmd = np.where(high, lim, np.where(low, -lim, m_cmd))
-        stern = m_cmd / b if self.m_fin != 0.0 else np.zeros_like(m_cmd)
-        n_cmd = self.kp_yaw * k * ez - self.kd_yaw * au * (r - self.r_ref)
-        b = self.n_fin * fin
-        lim = abs(b) * self.fin_max
-        n_cmd = np.where(n_cmd > lim, lim, np.where(n_cmd < -lim, -lim, n_cmd))
-        rudder = n_cmd / b if self.n_fin != 0.0 else np.zeros_like(n_cmd)
+        if self.restoring:
+            qw, qx, qy, qz = att
+            sth = 2.0 * (qw * qy - qx * qz)
+            cth = np.sqrt(np.maximum(1.0 - sth * sth, 0.0))
+            m_cmd += self.bgz * sth + self.bgx * cth
+        moments[0] = m_cmd
+        moments[1] = self.kp_yaw * k * e_z - self.kd_yaw * au * (r - self.r_ref)
+        b = self.fin_gain * fin
+        lim = abs(b) * self.params.max_fin_angle
+        # pitch integral: conditional integration, not into a stop it pushes against
+        m_high, m_low = m_cmd > lim[0], m_cmd < -lim[0]
+        hold = (m_high & (e_pitch >= 0.0)) | (m_low & (e_pitch <= 0.0))
+        self.pitch_integral = np.where(hold, self.pitch_integral,
+                                       self.pitch_integral + e_pitch * dt)
+        np.minimum(np.maximum(moments, -lim, out=moments), lim, out=moments)
+        out = np.empty((3, u.size))
+        if self.fin_less:
+            with np.errstate(divide='ignore', invalid='ignore'):
+                fins = np.where(b != 0.0, moments / b, 0.0)
+        else:
+            fins = moments / b
+        out[1], out[2] = fins[1], fins[0]
         err = self.u_d - u
         thrust = self.thrust_ff + self.kp_surge * err + self.ki_surge * self.surge_integral
-        high, low = thrust > self.t_max, thrust < self.t_min
-        integrate = np.where(high, err < 0.0, np.where(low, err > 0.0, True))
-        self.surge_integral = np.where(integrate, self.surge_integral + err * dt,
-                                       self.surge_integral)
-        thrust = np.where(high, self.t_max, np.where(low, self.t_min, thrust))
-        return thrust, rudder, stern
+        t_high, t_low = thrust > self.t_max, thrust < self.t_min
+        hold = (t_high & (err >= 0.0)) | (t_low & (err <= 0.0))
+        self.surge_integral = np.where(hold, self.surge_integral,
+                                       self.surge_integral + err * dt)
+        out[0] = np.minimum(np.maximum(thrust, self.t_min), self.t_max)
+        return out
 
     # ------------------------------------------------------------------ the physics
 
@@ -323,110 +472,117 @@ class _Fleet:
         """One physics step of every vehicle: autopilot, actuators, RK4 (MATH.md §7)."""
         p = self.params
         h = self.dt
-        if any(self.schedules):
+        if self.scheduled:
             t = self.steps * h          # held over the step (MATH.md §7.8)
             for j, i in enumerate(self.ids.tolist()):
                 schedule = self.schedules[i]
                 if schedule is not None:
-                    self.cn[j], self.ce[j], self.cd[j] = schedule.at(t)
-        x3, x4, x5, x6, x7, x8, x9 = (self.x3, self.x4, self.x5, self.x6, self.x7,
-                                      self.x8, self.x9)
-        Tc, rc, dc = self._autopilot(x5, x8, x9)
+                    self.current[:, j] = schedule.at(t)
         # the plant's actuators (vehicle._stepper): clip, thrust lag, fin rate limit
-        f_max = p.max_fin_angle
-        Tc = np.minimum(np.maximum(Tc, -p.max_reverse_thrust), p.max_thrust)
-        rc = np.minimum(np.maximum(rc, -f_max), f_max)
-        dc = np.minimum(np.maximum(dc, -f_max), f_max)
-        tau = p.thrust_time_constant
-        if tau > 0.0:
-            e = self.thrust - Tc
-            T0, Tm, T1 = self.thrust, Tc + e * math.exp(-0.5 * h / tau), Tc + e * math.exp(
-                -h / tau)
+        command = np.minimum(np.maximum(self._autopilot(), self.act_low), self.act_high)
+        a0 = self.act
+        if self.lag is None:
+            a0 = a0.copy()
+            a0[0] = command[0]
+            a_mid, a1 = a0.copy(), a0.copy()
         else:
-            T0 = Tm = T1 = Tc
-        if math.isinf(p.fin_rate):
-            r0 = rm = r1 = rc
-            d0 = dm = d1 = dc
+            a_mid, a1 = np.empty_like(a0), np.empty_like(a0)
+            e = a0[0] - command[0]
+            a_mid[0] = command[0] + e * self.lag[0]
+            a1[0] = command[0] + e * self.lag[1]
+        if self.fin_step is None:
+            a0[1:] = a_mid[1:] = a1[1:] = command[1:]
         else:
-            lim = p.fin_rate * h
-            r0, d0 = self.rudder, self.stern
-            e = np.minimum(np.maximum(rc - r0, -lim), lim)
-            r1, rm = r0 + e, r0 + 0.5 * e
-            e = np.minimum(np.maximum(dc - d0, -lim), lim)
-            d1, dm = d0 + e, d0 + 0.5 * e
-        cn, ce, cd = self.cn, self.ce, self.cd
-        f = self.derivative
-        h2 = 0.5 * h
-        a = f(x3, x4, x5, x6, x7, x8, x9, T0, r0, d0, cn, ce, cd)
-        b = f(x3 + h2 * a[3], x4 + h2 * a[4], x5 + h2 * a[5], x6 + h2 * a[6],
-              x7 + h2 * a[7], x8 + h2 * a[8], x9 + h2 * a[9], Tm, rm, dm, cn, ce, cd)
-        c = f(x3 + h2 * b[3], x4 + h2 * b[4], x5 + h2 * b[5], x6 + h2 * b[6],
-              x7 + h2 * b[7], x8 + h2 * b[8], x9 + h2 * b[9], Tm, rm, dm, cn, ce, cd)
-        d = f(x3 + h * c[3], x4 + h * c[4], x5 + h * c[5], x6 + h * c[6],
-              x7 + h * c[7], x8 + h * c[8], x9 + h * c[9], T1, r1, d1, cn, ce, cd)
-        h6 = h / 6.0
-        x = [getattr(self, f'x{i}') + h6 * (a[i] + 2.0 * (b[i] + c[i]) + d[i])
-             for i in range(vehicle.STATE_SIZE)]
-        th, psi, q = x[3], x[4], x[8]
+            e = np.minimum(np.maximum(command[1:] - a0[1:], -self.fin_step), self.fin_step)
+            a1[1:] = a0[1:] + e
+            a_mid[1:] = a0[1:] + 0.5 * e
+        current = None if self.still_water else self.current
+        f = self.model.derivative
+        s = self.s
+        k1 = f(s, a0, current)
+        k2 = f(s + (0.5 * h) * k1, a_mid, current)
+        k3 = f(s + (0.5 * h) * k2, a_mid, current)
+        k4 = f(s + h * k3, a1, current)
+        s = s + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        th, q = s[3], s[8]
         max_pitch = p.max_pitch
         high, low = th > max_pitch, th < -max_pitch
-        x[3] = np.where(high, max_pitch, np.where(low, -max_pitch, th))
-        x[8] = np.where((high & (q > 0.0)) | (low & (q < 0.0)), 0.0, q)
-        self.limits = self.limits + (high | low)
-        x[4] = np.where(psi > math.pi, psi - 2.0 * math.pi,
-                        np.where(psi <= -math.pi, psi + 2.0 * math.pi, psi))
-        (self.x0, self.x1, self.x2, self.x3, self.x4, self.x5, self.x6, self.x7, self.x8,
-         self.x9) = x
-        self.thrust, self.rudder, self.stern = T1, r1, d1
+        limited = high | low
+        if limited.any():
+            s[3] = np.minimum(np.maximum(th, -max_pitch), max_pitch)
+            s[8] = np.where((high & (q > 0.0)) | (low & (q < 0.0)), 0.0, q)
+            self.limits = self.limits + limited
+        psi = s[4]
+        if (abs(psi) >= math.pi).any():
+            s[4] = np.where(psi > math.pi, psi - 2.0 * math.pi,
+                            np.where(psi <= -math.pi, psi + 2.0 * math.pi, psi))
+        self.s = s
+        self.act = a1
         # attitude q_z(psi) ⊗ q_y(theta), w >= 0 (quaternion.from_yaw_pitch)
-        half_psi, half_theta = 0.5 * x[4], 0.5 * x[3]
-        cp, sp = np.cos(half_psi), np.sin(half_psi)
-        ct, st = np.cos(half_theta), np.sin(half_theta)
-        w = cp * ct
-        sign = np.where(w < 0.0, -1.0, 1.0)
-        self.qw, self.qx, self.qy, self.qz = (sign * w, sign * (-sp * st), sign * (cp * st),
-                                              sign * (sp * ct))
+        half = 0.5 * s[3:5]
+        (ct, cp), (st, sp) = np.cos(half), np.sin(half)
+        att = np.array((cp * ct, -sp * st, cp * st, sp * ct))
+        negative = att[0] < 0.0
+        if negative.any():
+            att[:, negative] *= -1.0
+        self.att = att
         self.steps += 1
 
+    # ------------------------------------------------------------------ the results
 
-def _fly_group(specs: List[MissionSpec]) -> List[MissionResult]:
-    """Fly one group (module level: a process pool pickles it by name)."""
-    return _Fleet(specs).fly()
+    def _results(self, wall: float) -> List[MissionResult]:
+        """Split the fleet's samples by vehicle and build each ``MissionResult``."""
+        n = len(self.specs)
+
+        def by_vehicle(samples: List[Tuple[np.ndarray, ...]]) -> List[List[np.ndarray]]:
+            """Return, per field after the ids, each vehicle's rows in time order."""
+            if not samples:
+                return []
+            ids = np.concatenate([sample[0] for sample in samples])
+            order = np.argsort(ids, kind='stable')
+            bounds = np.searchsorted(ids[order], np.arange(n + 1))
+            fields = []
+            for f in range(1, len(samples[0])):
+                rows = np.concatenate([np.asarray(sample[f]).T for sample in samples])[order]
+                fields.append([rows[bounds[i]:bounds[i + 1]] for i in range(n)])
+            return fields
+        states, attitudes, taus = by_vehicle(self.samples)
+        guided = by_vehicle(self.guided)
+        share = wall / n
+        results = []
+        for i, spec in enumerate(self.specs):
+            record = self.records[i]
+            record.states = states[i].reshape(-1)
+            record.attitudes = attitudes[i].reshape(-1)
+            record.taus = taus[i].reshape(-1)
+            if guided and len(guided[0][i]):
+                q, x_e, y_e, z_e, los, segment, to_go = (field[i] for field in guided)
+                record.desired = q.reshape(-1)
+                record.los_points = los.reshape(-1)
+                record.estimates = np.tile(DriftEstimate(), len(q))
+                record.scalars = np.column_stack((y_e, z_e, x_e, segment, to_go)).reshape(-1)
+            results.append(record.result(spec, self.prepared[i], self.last_step[i],
+                                         self.completion[i], share, self.final_limits[i]))
+        return results
 
 
-def run_fleet(specs: Sequence[MissionSpec], workers: Optional[int] = None
-              ) -> List[MissionResult]:
+def run_fleet(specs: Sequence[MissionSpec]) -> List[MissionResult]:
     """
     Fly ``specs`` as vectorised fleets; return their results in order (module doc).
 
-    One fleet per (plant, physics rate, guidance rate); ``workers`` (default 1) > 1
-    splits each group over that many processes. Raises ``ValueError`` for an entry that
-    is not a :class:`MissionSpec` or an invalid ``workers``.
+    One fleet per (plant, physics rate, guidance rate). Raises ``ValueError`` for an
+    entry that is not a :class:`MissionSpec`.
     """
     specs = list(specs)
     for i, spec in enumerate(specs):
         if not isinstance(spec, MissionSpec):
             raise ValueError(f'specs[{i}] must be a MissionSpec, got {type(spec).__name__}')
-    if workers is None:
-        workers = 1
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f'workers must be a whole number >= 1, got {workers!r}')
     groups: Dict[Tuple, List[int]] = {}
     for i, spec in enumerate(specs):
-        groups.setdefault(_group_key(spec), []).append(i)
-    # each group split into at most ``workers`` contiguous shares
-    shares = []
-    for members in groups.values():
-        size = -(-len(members) // workers)
-        shares += [members[lo:lo + size] for lo in range(0, len(members), size)]
+        key = (spec.vehicle.params, spec.vehicle.physics_rate, spec.run.guidance_rate)
+        groups.setdefault(key, []).append(i)
     results: List[Optional[MissionResult]] = [None] * len(specs)
-    if workers == 1 or len(shares) == 1:
-        flown = [_fly_group([specs[i] for i in share]) for share in shares]
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            flown = list(pool.map(_fly_group, [[specs[i] for i in share]
-                                               for share in shares]))
-    for share, group_results in zip(shares, flown):
-        for i, result in zip(share, group_results):
+    for members in groups.values():
+        for i, result in zip(members, _Fleet([specs[i] for i in members]).fly()):
             results[i] = result
     return results

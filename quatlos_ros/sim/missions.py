@@ -485,8 +485,10 @@ def _processes(specs: List[MissionSpec], workers: Optional[int]) -> List[Mission
 
 
 def _vectorized(specs: List[MissionSpec], workers: Optional[int]) -> List[MissionResult]:
+    if workers is not None:
+        raise ValueError(f"workers applies to backend='processes' only, got {workers!r}")
     from quatlos_ros.sim.fleet import run_fleet     # it imports this module
-    return run_fleet(specs, workers)
+    return run_fleet(specs)
 
 
 #: How ``run_missions`` can run a list of missions; a new backend registers here.

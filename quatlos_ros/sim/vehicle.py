@@ -818,6 +818,155 @@ def batch_derivative(params: VehicleParameters) -> Callable:
     return _derivatives(params, np.cos, np.sin, strip_crossflow_batch)[0]
 
 
+#: The monomials of the 5-DOF forces over a fleet (:class:`BatchModel`), one row each:
+#: the relative velocities nu_r = (u_r, v_r, w_r, q, r), their x|x|, |u_r| (v_r, w_r, q, r),
+#: u_r (v_r, w_r, q, r), q (v_r, w_r, q, r), r v_r, r^2, the fin terms u_r|u_r| (dr, ds),
+#: u_r|u_r| (dr^2, ds^2), the thrust, sin and cos theta; the strip cross-flow forces after
+#: them when the plant has them (Y, N, Z, M).
+BATCH_TERMS = ('u_r', 'v_r', 'w_r', 'q', 'r',
+               'u_r|u_r|', 'v_r|v_r|', 'w_r|w_r|', 'q|q|', 'r|r|',
+               '|u_r|v_r', '|u_r|w_r', '|u_r|q', '|u_r|r',
+               'u_r v_r', 'u_r w_r', 'u_r q', 'u_r r',
+               'q v_r', 'q w_r', 'q^2', 'q r', 'r v_r', 'r^2',
+               'fin dr', 'fin ds', 'fin dr^2', 'fin ds^2', 'T', 'sin theta', 'cos theta',
+               'Y_cf', 'N_cf', 'Z_cf', 'M_cf')
+
+
+def _force_matrix(p: VehicleParameters) -> np.ndarray:
+    """
+    Return F (5, len(BATCH_TERMS)): the forces (X, Y, Z, M, N) = F @ terms (MATH.md §7).
+
+    :func:`_derivatives`' sums expanded term by term (its momentum products multiplied
+    out); the cross-flow columns are zero unless the plant has the strip integral.
+    """
+    m = p.mass
+    k_a = 1.0 if p.added_mass_coriolis else 0.0
+    Cu, Cv, Cw = m - k_a * p.X_udot, m - k_a * p.Y_vdot, m - k_a * p.Z_wdot
+    Cuq, Cvr, Cwq = m * p.z_g, m * p.x_g - k_a * p.Y_rdot, -m * p.x_g - k_a * p.Z_qdot
+    nmzg = -m * p.z_g
+    WmB = p.weight - p.buoyancy
+    BGz = p.z_g * p.weight - p.z_b * p.buoyancy
+    BGx = p.x_g * p.weight - p.x_b * p.buoyancy
+    (Lyv, Lyr, Lnv, Lnr), (Lzw, Lzq, Lmw, Lmq) = p.lift_blocks()
+    col = {name: i for i, name in enumerate(BATCH_TERMS)}
+    f = np.zeros((5, len(BATCH_TERMS)))
+    rows = (
+        # X = T - (q a_z - r a_y) + (X_u + X_uu |u_r|) u_r + fin drag - (W - B) sin theta
+        {'T': 1.0, 'q w_r': -Cw, 'q^2': -Cwq, 'r v_r': Cv, 'r^2': Cvr, 'u_r': p.X_u,
+         'u_r|u_r|': p.X_uu, 'fin dr^2': p.X_uudrdr, 'fin ds^2': p.X_uudsds,
+         'sin theta': -WmB},
+        # Y = -r a_x + damping + lift + rudder + cross-flow
+        {'u_r r': -Cu, 'q r': -Cuq, 'v_r': p.Y_v, 'v_r|v_r|': p.Y_vv, 'r|r|': p.Y_rr,
+         '|u_r|v_r': Lyv, '|u_r|r': Lyr, 'fin dr': p.Y_uudr, 'Y_cf': 1.0},
+        # Z = q a_x + damping + lift + stern plane + (W - B) cos theta + cross-flow
+        {'u_r q': Cu, 'q^2': Cuq, 'w_r': p.Z_w, 'w_r|w_r|': p.Z_ww, 'q|q|': p.Z_qq,
+         '|u_r|w_r': Lzw, '|u_r|q': Lzq, 'fin ds': p.Z_uuds, 'cos theta': WmB, 'Z_cf': 1.0},
+        # M = -(r b_x + w_r a_x - u_r a_z) + damping + lift + stern plane - restoring
+        {'r v_r': -nmzg, 'u_r w_r': Cw - Cu, 'q w_r': -Cuq, 'u_r q': Cwq,
+         'w_r|w_r|': p.M_ww, 'q': p.M_q, 'q|q|': p.M_qq, '|u_r|w_r': Lmw, '|u_r|q': Lmq,
+         'fin ds': p.M_uuds, 'sin theta': -BGz, 'cos theta': -BGx, 'M_cf': -1.0},
+        # N = -(u_r a_y - q b_x - v_r a_x) + damping + lift + rudder + cross-flow
+        {'u_r v_r': Cu - Cv, 'u_r r': -Cvr, 'q v_r': nmzg + Cuq, 'v_r|v_r|': p.N_vv,
+         'r': p.N_r, 'r|r|': p.N_rr, '|u_r|v_r': Lnv, '|u_r|r': Lnr, 'fin dr': p.N_uudr,
+         'N_cf': 1.0},
+    )
+    for i, row in enumerate(rows):
+        for name, value in row.items():
+            f[i, col[name]] += value
+    return f
+
+
+class BatchModel:
+    """
+    The 5-DOF model over a fleet of N vehicles of one plant: states (10, N) at once.
+
+    :meth:`derivative` is :meth:`VehicleModel.derivative` column by column, with the
+    forces as one matrix product ``M^-1 F @ terms`` (:data:`BATCH_TERMS`) instead of a
+    sum per row: equal to rounding (the sums are grouped differently), a few dozen numpy
+    operations whatever N.
+    """
+
+    __slots__ = ('params', 'gain', 'strip', '_terms')
+
+    def __init__(self, params: VehicleParameters) -> None:
+        """Precompute ``M^-1 F`` (the off-block zeros of ``M^-1`` exact)."""
+        p = params
+        self.params = p
+        minv = np.linalg.inv(_mass_matrix(p))
+        blocks = np.zeros((5, 5), dtype=bool)
+        blocks[np.ix_((0, 2, 3), (0, 2, 3))] = True
+        blocks[np.ix_((1, 4), (1, 4))] = True
+        self.strip = p.crossflow_coefficient > 0.0 and p.crossflow_half_length > 0.0
+        gain = np.where(blocks, minv, 0.0) @ _force_matrix(p)
+        self.gain = gain if self.strip else gain[:, :31]
+        self._terms = None
+
+    def derivative(self, s: np.ndarray, actuators: np.ndarray,
+                   current: Optional[np.ndarray] = None) -> np.ndarray:
+        """
+        Return the state derivatives (10, N) of states ``s`` (10, N) (MATH.md §7).
+
+        ``actuators`` (3, N): thrust N, rudder rad, stern plane rad; ``current`` (3, N)
+        NED m/s, or None for still water.
+        """
+        n = s.shape[1]
+        terms = self._terms
+        if terms is None or terms.shape[1] != n:
+            terms = self._terms = np.empty((self.gain.shape[1], n))
+        trig_c, trig_s = np.cos(s[3:5]), np.sin(s[3:5])
+        cth, cps = trig_c
+        sth, sps = trig_s
+        nu = s[5:]
+        if current is None:
+            v_r = nu
+        else:
+            cn, ce, cd = current
+            # current in body axes nu_c = R^T v_c; its rate -omega x nu_c, p = -r tan theta
+            t1 = cps * cn + sps * ce
+            uc = cth * t1 - sth * cd
+            vc = cps * ce - sps * cn
+            wc = sth * t1 + cth * cd
+            v_r = nu.copy()
+            v_r[0] -= uc
+            v_r[1] -= vc
+            v_r[2] -= wc
+        terms[0:5] = v_r
+        magnitude = np.abs(v_r)
+        np.multiply(magnitude, v_r, out=terms[5:10])
+        np.multiply(magnitude[0], v_r[1:], out=terms[10:14])
+        np.multiply(v_r[0], v_r[1:], out=terms[14:18])
+        np.multiply(v_r[3], v_r[1:], out=terms[18:22])
+        np.multiply(v_r[4], v_r[1], out=terms[22])
+        np.multiply(v_r[4], v_r[4], out=terms[23])
+        np.multiply(terms[5], actuators[1:], out=terms[24:26])
+        np.multiply(terms[24:26], actuators[1:], out=terms[26:28])
+        terms[28] = actuators[0]
+        terms[29] = sth
+        terms[30] = cth
+        if self.strip:
+            k, a = self.params.crossflow_coefficient, self.params.crossflow_half_length
+            force, moment = strip_crossflow_batch(v_r[1:3], np.array((v_r[4], -v_r[3])),
+                                                  k, a)
+            terms[31], terms[33] = force
+            terms[32], terms[34] = moment
+        out = np.empty_like(s)
+        acc = self.gain @ terms
+        u, v, w, q, r = nu
+        if current is not None:
+            pe = -r * sth / cth
+            acc[0] += r * vc - q * wc
+            acc[1] += pe * wc - r * uc
+            acc[2] += q * uc - pe * vc
+        out[5:] = acc
+        uh = cth * u + sth * w      # kinematics, eqs. (4)-(8)
+        out[0] = cps * uh - sps * v
+        out[1] = sps * uh + cps * v
+        out[2] = cth * w - sth * u
+        out[3] = q
+        out[4] = r / cth
+        return out
+
+
 def _model_of(model_or_params: Union[VehicleModel, VehicleParameters, None]) -> VehicleModel:
     if isinstance(model_or_params, VehicleModel):
         return model_or_params
