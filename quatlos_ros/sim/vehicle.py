@@ -898,7 +898,7 @@ class BatchModel:
         blocks[np.ix_((1, 4), (1, 4))] = True
         self.strip = p.crossflow_coefficient > 0.0 and p.crossflow_half_length > 0.0
         gain = np.where(blocks, minv, 0.0) @ _force_matrix(p)
-        self.gain = gain if self.strip else gain[:, :31]
+        self.gain = gain if self.strip else np.ascontiguousarray(gain[:, :31])
         self._terms = None
 
     def derivative(self, s: np.ndarray, actuators: np.ndarray,
