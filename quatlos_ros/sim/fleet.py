@@ -112,7 +112,7 @@ class _ScheduledCurrent:
 
     @property
     def current(self) -> Tuple[float, float, float]:
-        """Return the current (NED m/s) at the fleet's present time."""
+        """Return the current of the schedule at the fleet's present time, NED m/s."""
         return self.schedule.at(self.fleet.time)
 
 

@@ -521,12 +521,149 @@ class VehicleModel:
 
     def __init__(self, params: VehicleParameters) -> None:
         """Precompute constants and ``M^-1`` and build the closures."""
-        self.params = params
-        self.minv = np.linalg.inv(_mass_matrix(params))
-        self.derivative, self.derivative_still_water = _derivatives(
-            params, math.cos, math.sin, strip_crossflow)
-        self.step = _stepper(self.derivative, params)
-        self.step_still_water = _stepper(self.derivative_still_water, params)
+        p = params
+        self.params = p
+        mass = _mass_matrix(p)
+        minv = np.linalg.inv(mass)
+        self.minv = minv
+        m = p.mass
+        WmB = p.weight - p.buoyancy
+        BGz = p.z_g * p.weight - p.z_b * p.buoyancy    # (z_g W - z_b B)
+        BGx = p.x_g * p.weight - p.x_b * p.buoyancy    # (x_g W - x_b B)
+        # Momentum coefficients of the Kirchhoff-form C(nu) nu: rigid body, plus the added
+        # mass when added_mass_coriolis (then they are the entries of M).
+        k_a = 1.0 if p.added_mass_coriolis else 0.0
+        Cu = m - k_a * p.X_udot
+        Cv = m - k_a * p.Y_vdot
+        Cw = m - k_a * p.Z_wdot
+        Cuq = m * p.z_g
+        Cvr = m * p.x_g - k_a * p.Y_rdot
+        Cwq = -m * p.x_g - k_a * p.Z_qdot
+        nmzg = -m * p.z_g
+        # M^-1 blocks: {u, w, q} and {v, r} (the only couplings this parametrisation has)
+        mi = minv.tolist()
+        i_uu, i_uw, i_uq = mi[0][0], mi[0][2], mi[0][3]
+        i_ww, i_wq, i_qq = mi[2][2], mi[2][3], mi[3][3]
+        i_vv, i_vr, i_rr = mi[1][1], mi[1][4], mi[4][4]
+        Xu, Xuu, Yv, Yvv, Yrr, Zw, Zww, Zqq = (p.X_u, p.X_uu, p.Y_v, p.Y_vv, p.Y_rr, p.Z_w,
+                                               p.Z_ww, p.Z_qq)
+        Mq, Mww, Mqq, Nr, Nvv, Nrr = p.M_q, p.M_ww, p.M_qq, p.N_r, p.N_vv, p.N_rr
+        (Lyv, Lyr, Lnv, Lnr), (Lzw, Lzq, Lmw, Lmq) = p.lift_blocks()
+        Ydr, Ndr, Zds, Mds = p.Y_uudr, p.N_uudr, p.Z_uuds, p.M_uuds
+        Xdrdr, Xdsds = p.X_uudrdr, p.X_uudsds
+        strip = p.crossflow_coefficient > 0.0 and p.crossflow_half_length > 0.0
+        k_cf, a_cf = p.crossflow_coefficient, p.crossflow_half_length
+        cos = math.cos
+        sin = math.sin
+        fabs = abs
+
+        def derivative(th, psi, u, v, w, q, r, T, dr, ds, cn, ce, cd):
+            cth = cos(th)
+            sth = sin(th)
+            cps = cos(psi)
+            sps = sin(psi)
+            # current in body axes, nu_c = R^T v_c, and its rate (constant in NED):
+            # nu_c' = -omega x nu_c, omega = (p, q, r) with p = -r tan(theta) (zero roll)
+            t1 = cps * cn + sps * ce
+            uc = cth * t1 - sth * cd
+            vc = -sps * cn + cps * ce
+            wc = sth * t1 + cth * cd
+            pe = -r * sth / cth
+            ur = u - uc
+            vr = v - vc
+            wr = w - wc
+            # momentum (linear a, roll angular b) for the Kirchhoff form of C(nu_r) nu_r
+            ax = Cu * ur + Cuq * q
+            ay = Cv * vr + Cvr * r
+            az = Cw * wr + Cwq * q
+            bx = nmzg * vr
+            aur = fabs(ur)
+            avr = fabs(vr) * vr                 # v|v|, w|w|, q|q|, r|r|: cross-flow drag
+            awr = fabs(wr) * wr
+            aq = fabs(q) * q
+            ar = fabs(r) * r
+            fin = ur * aur                      # u|u|: fin lift and drag scale
+            # right-hand side tau - C nu_r - D nu_r - g, rows u, v, w, q, r
+            fu = (T - (q * az - r * ay) + (Xu + Xuu * aur) * ur
+                  + (Xdrdr * dr * dr + Xdsds * ds * ds) * fin - WmB * sth)
+            fv = (-r * ax + Yv * vr + Yvv * avr + Yrr * ar
+                  + aur * (Lyv * vr + Lyr * r) + Ydr * fin * dr)
+            fw = (q * ax + Zw * wr + Zww * awr + Zqq * aq
+                  + aur * (Lzw * wr + Lzq * q) + Zds * fin * ds + WmB * cth)
+            fq = (-(r * bx + wr * ax - ur * az) + Mww * awr + Mq * q + Mqq * aq
+                  + aur * (Lmw * wr + Lmq * q) + Mds * fin * ds - BGz * sth - BGx * cth)
+            fr = (-(ur * ay - q * bx - vr * ax) + Nvv * avr + Nr * r + Nrr * ar
+                  + aur * (Lnv * vr + Lnr * r) + Ndr * fin * dr)
+            if strip:
+                y_cf, n_cf = strip_crossflow(vr, r, k_cf, a_cf)
+                z_cf, m_cf = strip_crossflow(wr, -q, k_cf, a_cf)
+                fv += y_cf
+                fr += n_cf
+                fw += z_cf
+                fq -= m_cf
+            uh = cth * u + sth * w    # kinematics, eqs. (4)-(8), (x, y, z)' = R (u, v, w)
+            return (cps * uh - sps * v,
+                    sps * uh + cps * v,
+                    cth * w - sth * u,
+                    q,
+                    r / cth,
+                    i_uu * fu + i_uw * fw + i_uq * fq + r * vc - q * wc,
+                    i_vv * fv + i_vr * fr + pe * wc - r * uc,
+                    i_uw * fu + i_ww * fw + i_wq * fq + q * uc - pe * vc,
+                    i_uq * fu + i_wq * fw + i_qq * fq,
+                    i_vr * fv + i_rr * fr)
+
+        def derivative_still_water(th, psi, u, v, w, q, r, T, dr, ds,
+                                   cn=0.0, ce=0.0, cd=0.0):
+            # derivative() with nu_c = 0 (cn, ce, cd ignored): nu_r = nu and no current
+            # rate; the same floating-point operations in the same order, so bitwise equal.
+            cth = cos(th)
+            sth = sin(th)
+            cps = cos(psi)
+            sps = sin(psi)
+            ax = Cu * u + Cuq * q
+            ay = Cv * v + Cvr * r
+            az = Cw * w + Cwq * q
+            bx = nmzg * v
+            au = fabs(u)
+            avr = fabs(v) * v
+            awr = fabs(w) * w
+            aq = fabs(q) * q
+            ar = fabs(r) * r
+            fin = u * au
+            fu = (T - (q * az - r * ay) + (Xu + Xuu * au) * u
+                  + (Xdrdr * dr * dr + Xdsds * ds * ds) * fin - WmB * sth)
+            fv = (-r * ax + Yv * v + Yvv * avr + Yrr * ar
+                  + au * (Lyv * v + Lyr * r) + Ydr * fin * dr)
+            fw = (q * ax + Zw * w + Zww * awr + Zqq * aq
+                  + au * (Lzw * w + Lzq * q) + Zds * fin * ds + WmB * cth)
+            fq = (-(r * bx + w * ax - u * az) + Mww * awr + Mq * q + Mqq * aq
+                  + au * (Lmw * w + Lmq * q) + Mds * fin * ds - BGz * sth - BGx * cth)
+            fr = (-(u * ay - q * bx - v * ax) + Nvv * avr + Nr * r + Nrr * ar
+                  + au * (Lnv * v + Lnr * r) + Ndr * fin * dr)
+            if strip:
+                y_cf, n_cf = strip_crossflow(v, r, k_cf, a_cf)
+                z_cf, m_cf = strip_crossflow(w, -q, k_cf, a_cf)
+                fv += y_cf
+                fr += n_cf
+                fw += z_cf
+                fq -= m_cf
+            uh = cth * u + sth * w
+            return (cps * uh - sps * v,
+                    sps * uh + cps * v,
+                    cth * w - sth * u,
+                    q,
+                    r / cth,
+                    i_uu * fu + i_uw * fw + i_uq * fq,
+                    i_vv * fv + i_vr * fr,
+                    i_uw * fu + i_ww * fw + i_wq * fq,
+                    i_uq * fu + i_wq * fw + i_qq * fq,
+                    i_vr * fv + i_rr * fr)
+
+        self.derivative = derivative
+        self.step = _stepper(derivative, p)
+        self.derivative_still_water = derivative_still_water
+        self.step_still_water = _stepper(derivative_still_water, p)
 
     def stepper(self, current_ned: Sequence[float] = (0.0, 0.0, 0.0)) -> Callable:
         """
@@ -539,152 +676,6 @@ class VehicleModel:
         if cn == 0.0 and ce == 0.0 and cd == 0.0:
             return self.step_still_water
         return self.step
-
-
-def _derivatives(p: VehicleParameters, cos: Callable, sin: Callable,
-                 crossflow: Callable) -> Tuple[Callable, Callable]:
-    """
-    Build ``(derivative, derivative_still_water)`` of :class:`VehicleModel` for ``p``.
-
-    ``cos``, ``sin`` and ``crossflow`` (:func:`strip_crossflow`'s signature) are the
-    elementwise functions the closures call: ``math``'s for the plain-float hot path,
-    numpy's and :func:`strip_crossflow_batch` for arrays (:func:`batch_derivative`), with
-    the same operations in the same order.
-    """
-    minv = np.linalg.inv(_mass_matrix(p))
-    m = p.mass
-    WmB = p.weight - p.buoyancy
-    BGz = p.z_g * p.weight - p.z_b * p.buoyancy    # (z_g W - z_b B)
-    BGx = p.x_g * p.weight - p.x_b * p.buoyancy    # (x_g W - x_b B)
-    # Momentum coefficients of the Kirchhoff-form C(nu) nu: rigid body, plus the added
-    # mass when added_mass_coriolis (then they are the entries of M).
-    k_a = 1.0 if p.added_mass_coriolis else 0.0
-    Cu = m - k_a * p.X_udot
-    Cv = m - k_a * p.Y_vdot
-    Cw = m - k_a * p.Z_wdot
-    Cuq = m * p.z_g
-    Cvr = m * p.x_g - k_a * p.Y_rdot
-    Cwq = -m * p.x_g - k_a * p.Z_qdot
-    nmzg = -m * p.z_g
-    # M^-1 blocks: {u, w, q} and {v, r} (the only couplings this parametrisation has)
-    mi = minv.tolist()
-    i_uu, i_uw, i_uq = mi[0][0], mi[0][2], mi[0][3]
-    i_ww, i_wq, i_qq = mi[2][2], mi[2][3], mi[3][3]
-    i_vv, i_vr, i_rr = mi[1][1], mi[1][4], mi[4][4]
-    Xu, Xuu, Yv, Yvv, Yrr, Zw, Zww, Zqq = (p.X_u, p.X_uu, p.Y_v, p.Y_vv, p.Y_rr, p.Z_w,
-                                           p.Z_ww, p.Z_qq)
-    Mq, Mww, Mqq, Nr, Nvv, Nrr = p.M_q, p.M_ww, p.M_qq, p.N_r, p.N_vv, p.N_rr
-    (Lyv, Lyr, Lnv, Lnr), (Lzw, Lzq, Lmw, Lmq) = p.lift_blocks()
-    Ydr, Ndr, Zds, Mds = p.Y_uudr, p.N_uudr, p.Z_uuds, p.M_uuds
-    Xdrdr, Xdsds = p.X_uudrdr, p.X_uudsds
-    strip = p.crossflow_coefficient > 0.0 and p.crossflow_half_length > 0.0
-    k_cf, a_cf = p.crossflow_coefficient, p.crossflow_half_length
-    fabs = abs      # floats and arrays alike
-
-    def derivative(th, psi, u, v, w, q, r, T, dr, ds, cn, ce, cd):
-        cth = cos(th)
-        sth = sin(th)
-        cps = cos(psi)
-        sps = sin(psi)
-        # current in body axes, nu_c = R^T v_c, and its rate (constant in NED):
-        # nu_c' = -omega x nu_c, omega = (p, q, r) with p = -r tan(theta) (zero roll)
-        t1 = cps * cn + sps * ce
-        uc = cth * t1 - sth * cd
-        vc = -sps * cn + cps * ce
-        wc = sth * t1 + cth * cd
-        pe = -r * sth / cth
-        ur = u - uc
-        vr = v - vc
-        wr = w - wc
-        # momentum (linear a, roll angular b) for the Kirchhoff form of C(nu_r) nu_r
-        ax = Cu * ur + Cuq * q
-        ay = Cv * vr + Cvr * r
-        az = Cw * wr + Cwq * q
-        bx = nmzg * vr
-        aur = fabs(ur)
-        avr = fabs(vr) * vr                 # v|v|, w|w|, q|q|, r|r|: cross-flow drag
-        awr = fabs(wr) * wr
-        aq = fabs(q) * q
-        ar = fabs(r) * r
-        fin = ur * aur                      # u|u|: fin lift and drag scale
-        # right-hand side tau - C nu_r - D nu_r - g, rows u, v, w, q, r
-        fu = (T - (q * az - r * ay) + (Xu + Xuu * aur) * ur
-              + (Xdrdr * dr * dr + Xdsds * ds * ds) * fin - WmB * sth)
-        fv = (-r * ax + Yv * vr + Yvv * avr + Yrr * ar
-              + aur * (Lyv * vr + Lyr * r) + Ydr * fin * dr)
-        fw = (q * ax + Zw * wr + Zww * awr + Zqq * aq
-              + aur * (Lzw * wr + Lzq * q) + Zds * fin * ds + WmB * cth)
-        fq = (-(r * bx + wr * ax - ur * az) + Mww * awr + Mq * q + Mqq * aq
-              + aur * (Lmw * wr + Lmq * q) + Mds * fin * ds - BGz * sth - BGx * cth)
-        fr = (-(ur * ay - q * bx - vr * ax) + Nvv * avr + Nr * r + Nrr * ar
-              + aur * (Lnv * vr + Lnr * r) + Ndr * fin * dr)
-        if strip:
-            y_cf, n_cf = crossflow(vr, r, k_cf, a_cf)
-            z_cf, m_cf = crossflow(wr, -q, k_cf, a_cf)
-            fv += y_cf
-            fr += n_cf
-            fw += z_cf
-            fq -= m_cf
-        uh = cth * u + sth * w    # kinematics, eqs. (4)-(8), (x, y, z)' = R (u, v, w)
-        return (cps * uh - sps * v,
-                sps * uh + cps * v,
-                cth * w - sth * u,
-                q,
-                r / cth,
-                i_uu * fu + i_uw * fw + i_uq * fq + r * vc - q * wc,
-                i_vv * fv + i_vr * fr + pe * wc - r * uc,
-                i_uw * fu + i_ww * fw + i_wq * fq + q * uc - pe * vc,
-                i_uq * fu + i_wq * fw + i_qq * fq,
-                i_vr * fv + i_rr * fr)
-
-    def derivative_still_water(th, psi, u, v, w, q, r, T, dr, ds,
-                               cn=0.0, ce=0.0, cd=0.0):
-        # derivative() with nu_c = 0 (cn, ce, cd ignored): nu_r = nu and no current
-        # rate; the same floating-point operations in the same order, so bitwise equal.
-        cth = cos(th)
-        sth = sin(th)
-        cps = cos(psi)
-        sps = sin(psi)
-        ax = Cu * u + Cuq * q
-        ay = Cv * v + Cvr * r
-        az = Cw * w + Cwq * q
-        bx = nmzg * v
-        au = fabs(u)
-        avr = fabs(v) * v
-        awr = fabs(w) * w
-        aq = fabs(q) * q
-        ar = fabs(r) * r
-        fin = u * au
-        fu = (T - (q * az - r * ay) + (Xu + Xuu * au) * u
-              + (Xdrdr * dr * dr + Xdsds * ds * ds) * fin - WmB * sth)
-        fv = (-r * ax + Yv * v + Yvv * avr + Yrr * ar
-              + au * (Lyv * v + Lyr * r) + Ydr * fin * dr)
-        fw = (q * ax + Zw * w + Zww * awr + Zqq * aq
-              + au * (Lzw * w + Lzq * q) + Zds * fin * ds + WmB * cth)
-        fq = (-(r * bx + w * ax - u * az) + Mww * awr + Mq * q + Mqq * aq
-              + au * (Lmw * w + Lmq * q) + Mds * fin * ds - BGz * sth - BGx * cth)
-        fr = (-(u * ay - q * bx - v * ax) + Nvv * avr + Nr * r + Nrr * ar
-              + au * (Lnv * v + Lnr * r) + Ndr * fin * dr)
-        if strip:
-            y_cf, n_cf = crossflow(v, r, k_cf, a_cf)
-            z_cf, m_cf = crossflow(w, -q, k_cf, a_cf)
-            fv += y_cf
-            fr += n_cf
-            fw += z_cf
-            fq -= m_cf
-        uh = cth * u + sth * w
-        return (cps * uh - sps * v,
-                sps * uh + cps * v,
-                cth * w - sth * u,
-                q,
-                r / cth,
-                i_uu * fu + i_uw * fw + i_uq * fq,
-                i_vv * fv + i_vr * fr,
-                i_uw * fu + i_ww * fw + i_wq * fq,
-                i_uq * fu + i_wq * fw + i_qq * fq,
-                i_vr * fv + i_rr * fr)
-
-    return derivative, derivative_still_water
 
 
 def _stepper(derivative: Callable, p: VehicleParameters) -> Callable:
@@ -806,18 +797,6 @@ def model(params: Optional[VehicleParameters] = None) -> VehicleModel:
     return VehicleModel(params if params is not None else VehicleParameters())
 
 
-@functools.lru_cache(maxsize=64)
-def batch_derivative(params: VehicleParameters) -> Callable:
-    """
-    Return :meth:`VehicleModel.derivative` for ``params`` over numpy arrays (cached).
-
-    ``derivative(theta, psi, u, v, w, q, r, thrust, rudder, stern_plane, cn, ce, cd)``
-    with each argument an array over a fleet of vehicles (or a float): the 10 state
-    derivatives as arrays, elementwise the plain-float model's operations in its order.
-    """
-    return _derivatives(params, np.cos, np.sin, strip_crossflow_batch)[0]
-
-
 #: The monomials of the 5-DOF forces over a fleet (:class:`BatchModel`), one row each:
 #: the relative velocities nu_r = (u_r, v_r, w_r, q, r), their x|x|, |u_r| (v_r, w_r, q, r),
 #: u_r (v_r, w_r, q, r), q (v_r, w_r, q, r), r v_r, r^2, the fin terms u_r|u_r| (dr, ds),
@@ -836,8 +815,9 @@ def _force_matrix(p: VehicleParameters) -> np.ndarray:
     """
     Return F (5, len(BATCH_TERMS)): the forces (X, Y, Z, M, N) = F @ terms (MATH.md §7).
 
-    :func:`_derivatives`' sums expanded term by term (its momentum products multiplied
-    out); the cross-flow columns are zero unless the plant has the strip integral.
+    :meth:`VehicleModel.derivative`'s sums expanded term by term (its momentum products
+    multiplied out); the cross-flow columns are zero unless the plant has the strip
+    integral.
     """
     m = p.mass
     k_a = 1.0 if p.added_mass_coriolis else 0.0

@@ -1,0 +1,200 @@
+"""Tests of the vectorised fleet: run_missions(backend='vectorized') against 'serial'."""
+
+from dataclasses import replace
+import math
+
+from hypothesis import given, settings, strategies as st
+import numpy as np
+import pytest
+
+from quatlos_ros.guidance import GuidanceConfig
+from quatlos_ros.sim import MissionSpec, run_missions, RunSettings, vehicle, VehicleSetup
+from quatlos_ros.sim.autopilot import AutopilotGains
+from quatlos_ros.sim.fleet import run_fleet, vectorised_guidance
+
+L_PATH = [[0.0, 0.0, 0.0], [30.0, 0.0, 4.0], [30.0, 25.0, 4.0]]
+WEST = [[0.0, 0.0, 0.0], [-40.0, 1.0, 2.0]]          # heading about pi: the yaw wraps
+DIVE = [[0.0, 0.0, 0.0], [20.0, 0.0, 30.0]]          # steeper than the pitch limits
+#: The mixed fleet's results must equal serial's to this (m, rad, N): the brief's 1e-6 m.
+TOLERANCE = 1e-6
+
+
+def _mission(waypoints, duration, guidance=None, setup=None, **run) -> MissionSpec:
+    return MissionSpec(waypoints, guidance=guidance or GuidanceConfig(),
+                       vehicle=setup or VehicleSetup(),
+                       run=RunSettings(max_duration=duration, **run))
+
+
+def _mixed():
+    """Return a fleet of every kind: laws, lookaheads, fillets, currents, plants, rules."""
+    mss = vehicle.mss_remus100()
+    quick = vehicle.remus100(thrust_time_constant=0.0, fin_rate=math.inf)
+    low_bound = vehicle.remus100(max_pitch=0.3)
+    return [
+        _mission(L_PATH, 30.0),
+        _mission(L_PATH, 22.0, GuidanceConfig(lookahead_horizontal=5.0,
+                                              compensate_sideslip=False),
+                 VehicleSetup(current_ned=(0.1, 0.25, 0.0))),
+        _mission(L_PATH, 35.0, GuidanceConfig(law='ilos'),
+                 VehicleSetup(current_ned=(0.0, 0.3, 0.0)), velocity_feedback='water'),
+        _mission(L_PATH, 26.0, GuidanceConfig(law='alos', turn_radius=8.0),
+                 VehicleSetup(current_ned=(0.0, 0.2, 0.0),
+                              current_schedule=((10.0, 0.2, 0.0, 0.0),)),
+                 velocity_feedback='water'),
+        _mission(L_PATH[:2], 40.0, GuidanceConfig(command_filter_bandwidth=1.0,
+                                                  lookahead_horizontal_decay=0.02)),
+        _mission(L_PATH[:2], 40.0, GuidanceConfig(end_behavior='stop'),
+                 stop_on_complete=False, velocity_feedback='none'),
+        _mission(L_PATH[:2], 40.0, GuidanceConfig(end_behavior='extrapolate'),
+                 stop_on_complete=False),
+        _mission(WEST, 30.0, GuidanceConfig(mode='horizontal', representation='euler')),
+        _mission(DIVE, 25.0, setup=VehicleSetup(
+            gains=AutopilotGains(restoring_compensation=False, rate_feedforward=False,
+                                 max_pitch_command=0.2)), surge_speed=1.2),
+        _mission(DIVE, 20.0, setup=VehicleSetup(params=low_bound)),
+        _mission(L_PATH, 24.0, setup=VehicleSetup(params=mss, current_ned=(0.0, 0.1, 0.0))),
+        _mission(L_PATH, 18.0, GuidanceConfig(law='ilos'), VehicleSetup(params=mss)),
+        _mission(L_PATH[:2], 15.0, setup=VehicleSetup(params=quick, physics_rate=20.0),
+                 guidance_rate=5.0),
+    ]
+
+
+@pytest.fixture(scope='module')
+def mixed():
+    specs = _mixed()
+    return specs, run_missions(specs), run_missions(specs, backend='vectorized')
+
+
+def _assert_same(result, expected):
+    """Assert ``result`` is ``expected`` to rounding: every signal, every field."""
+    assert result.spec == expected.spec
+    np.testing.assert_array_equal(result.t, expected.t)
+    for name in ('position', 'attitude', 'velocity', 'desired_attitude', 'tau',
+                 'cross_track_error', 'vertical_track_error', 'along_track_error',
+                 'los_point', 'distance_to_go', 'drift_estimate'):
+        np.testing.assert_allclose(getattr(result, name), getattr(expected, name),
+                                   rtol=0.0, atol=TOLERANCE, err_msg=name)
+    np.testing.assert_array_equal(result.active_segment, expected.active_segment)
+    np.testing.assert_array_equal(result.waypoints, expected.waypoints)
+    np.testing.assert_array_equal(result.flown_path, expected.flown_path)
+    assert (result.completed, result.completion_time, result.duration) == (
+        expected.completed, expected.completion_time, expected.duration)
+    assert result.pitch_limit_count == expected.pitch_limit_count
+    assert result.settings == expected.settings
+    assert result.warnings == expected.warnings
+    assert result.convergence_threshold == expected.convergence_threshold
+    assert result.wall_time > 0.0
+
+
+def test_a_mixed_fleet_flies_as_the_serial_runner_flies_each_mission(mixed):
+    specs, serial, fleet = mixed
+    assert len(fleet) == len(specs)
+    for result, expected in zip(fleet, serial):
+        _assert_same(result, expected)
+
+
+def test_the_mixed_fleet_exercises_what_it_is_meant_to(mixed):
+    _, serial, _ = mixed
+    assert {r.completed for r in serial} == {True, False}
+    assert len({len(r.t) for r in serial}) >= 8                 # different lengths
+    assert serial[9].pitch_limit_count > 0                      # the pitch bound
+    assert np.abs(serial[7].attitude[:, 3]).max() > 0.99        # heading about pi
+    assert serial[5].completed and serial[5].duration == 40.0   # flown on after 'stop'
+    assert abs(serial[6].along_track_error[-1]) > 30.0          # extrapolated
+    assert np.abs(serial[2].drift_estimate).max() > 0.0         # ILOS integrated
+
+
+def test_missions_of_different_lengths_finish_independently():
+    long = _mission(L_PATH, 30.0)
+    specs = [_mission(L_PATH, 5.0), long, _mission(L_PATH, 12.0),
+             _mission(L_PATH[:2], 60.0)]
+    fleet = run_missions(specs, backend='vectorized')
+    assert [r.duration for r in fleet[:3]] == [5.0, 30.0, 12.0]
+    assert [len(r.t) for r in fleet[:3]] == [51, 301, 121]
+    assert fleet[3].completed and fleet[3].duration == fleet[3].completion_time < 60.0
+    # the others' ends leave the one still flying as it flies alone
+    for result, expected in zip(fleet, run_missions(specs)):
+        _assert_same(result, expected)
+
+
+def test_a_one_mission_fleet_equals_the_serial_flight():
+    spec = _mission(L_PATH, 25.0, setup=VehicleSetup(current_ned=(0.0, 0.2, 0.0)))
+    _assert_same(run_fleet([spec])[0], run_missions([spec])[0])
+
+
+def test_an_empty_list_gives_no_results():
+    assert run_missions([], backend='vectorized') == []
+    assert run_fleet(()) == []
+
+
+def test_invalid_inputs_are_refused_with_a_reason():
+    spec = _mission(L_PATH, 5.0)
+    with pytest.raises(ValueError, match=r'specs\[1\] must be a MissionSpec, got dict'):
+        run_missions([spec, {}], backend='vectorized')
+    with pytest.raises(ValueError, match=r'specs\[0\] must be a MissionSpec, got list'):
+        run_fleet([L_PATH])
+    with pytest.raises(ValueError, match="workers applies to backend='processes' only"):
+        run_missions([spec], backend='vectorized', workers=2)
+
+
+@pytest.mark.parametrize('change', [
+    {'law': 'ilos'}, {'law': 'alos'}, {'mode': 'horizontal'}, {'mode': 'vertical'},
+    {'representation': 'euler'}, {'command_filter_bandwidth': 0.5}, {'turn_radius': 5.0},
+    {'lookahead_horizontal_decay': 0.01}, {'lookahead_vertical_decay': 0.01}])
+def test_guidance_beyond_plain_los_runs_per_vehicle(change):
+    spec = _mission(L_PATH, 5.0)
+    assert vectorised_guidance(spec)
+    assert not vectorised_guidance(replace(spec, guidance=replace(spec.guidance, **change)))
+
+
+@pytest.mark.parametrize('feedback, vectorised',
+                         [('ground', True), ('none', True), ('water', False)])
+def test_water_relative_feedback_runs_per_vehicle(feedback, vectorised):
+    spec = _mission(L_PATH, 5.0, velocity_feedback=feedback)
+    assert vectorised_guidance(spec) is vectorised
+
+
+def _number(low: float, high: float):
+    # No subnormal-small values: the scalar strip integral divides by r^2 (underflow).
+    return st.floats(low, high).map(lambda x: 0.0 if abs(x) < 1e-9 else x)
+
+
+_angle = _number(-1.2, 1.2)
+_rate = _number(-0.6, 0.6)
+_MODELS = {name: (vehicle.model(vehicle.plant(name)), vehicle.BatchModel(vehicle.plant(name)))
+           for name in ('remus100', 'mss_remus100')}
+
+
+@settings(max_examples=40, deadline=None)
+@given(state=st.tuples(_number(-50, 50), _number(-50, 50), _number(0, 30), _angle,
+                       _number(-3.2, 3.2), _number(-0.5, 2.5), _number(-0.5, 0.5),
+                       _number(-0.5, 0.5), _rate, _rate),
+       actuators=st.tuples(_number(-5, 10), _number(-0.3, 0.3), _number(-0.3, 0.3)),
+       current=st.tuples(_number(-0.5, 0.5), _number(-0.5, 0.5), _number(-0.2, 0.2)),
+       plant=st.sampled_from(sorted(_MODELS)))
+def test_the_batch_model_is_the_scalar_model_column_by_column(
+        state, actuators, current, plant):
+    scalar, batch = _MODELS[plant]
+    # two columns: the drawn one and a mirrored one (another sign of every velocity)
+    mirrored = state[:5] + tuple(-v for v in state[5:])
+    s = np.array([state, mirrored]).T
+    a = np.array([actuators, actuators]).T
+    c = np.array([current, (0.0, 0.0, 0.0)]).T
+    got = batch.derivative(s, a, c)
+    expected = [scalar.derivative(*state[3:], *actuators, *current),
+                scalar.derivative(*mirrored[3:], *actuators, 0.0, 0.0, 0.0)]
+    np.testing.assert_allclose(got.T, expected, rtol=1e-12, atol=1e-12)
+    still = batch.derivative(s[:, 1:], a[:, 1:])
+    np.testing.assert_allclose(still[:, 0], expected[1], rtol=1e-12, atol=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(v=_number(-2.0, 2.0), r=_number(-2.0, 2.0))
+def test_the_strip_cross_flow_over_arrays_is_the_scalar_integral(v, r):
+    k, a = 120.0, 0.8
+    force, moment = vehicle.strip_crossflow_batch(np.array([v, -v, 0.0]),
+                                                  np.array([r, r, r]), k, a)
+    for i, vi in enumerate((v, -v, 0.0)):
+        expected = vehicle.strip_crossflow(vi, r, k, a)
+        assert force[i] == pytest.approx(expected[0], rel=1e-12, abs=1e-12)
+        assert moment[i] == pytest.approx(expected[1], rel=1e-12, abs=1e-12)
