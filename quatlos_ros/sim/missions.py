@@ -505,12 +505,15 @@ def run_missions(specs: Sequence[MissionSpec], *, backend: str = 'serial',
     """
     Fly many missions; return their results in the order of ``specs``.
 
-    ``backend``: ``'serial'`` (this process) or ``'processes'`` (a
-    ``ProcessPoolExecutor`` of ``workers`` processes, default one per CPU). Or give any
+    ``backend``: ``'serial'`` (this process), ``'processes'`` (a
+    ``ProcessPoolExecutor`` of ``workers`` processes, default one per CPU) or
+    ``'vectorized'`` (this process, all vehicles in one numpy integration,
+    :mod:`quatlos_ros.sim.fleet`: equal to rounding). Or give any
     ``concurrent.futures.Executor`` as ``executor`` (a process pool you manage, a
     ``dask.distributed`` client's ``get_executor()``, ...): each spec is submitted to it
     (so specs and results must pickle; they do), and ``backend`` / ``workers`` stay
-    unset. Every way gives the same results as ``'serial'``. Build sweeps with
+    unset. Every way gives the same results as ``'serial'`` (``'vectorized'`` to
+    rounding). Build sweeps with
     :func:`dataclasses.replace`::
 
         from dataclasses import replace

@@ -125,3 +125,24 @@ def test_batch_law_rejects_coincident_waypoints_like_the_scalar_law(law):
         scalar_law(p[0].tolist(), a.tolist(), a.tolist(), None, None)
     with pytest.raises(ValueError):
         batch_law(p, a, a, None, None)
+
+
+@pytest.mark.parametrize('n', ROW_COUNTS)
+def test_coupled_batch_takes_a_lookahead_per_row_as_the_scalar_law_row_by_row(monkeypatch, n):
+    monkeypatch.setattr(batch, 'BATCH_CHUNK', CHUNK)
+    positions, wp_from, wp_to, velocities, attitudes = _inputs(n, 5)
+    rng = np.random.default_rng(n)
+    d_h, d_v = rng.uniform(2.0, 20.0, n), rng.uniform(2.0, 20.0, n)
+    out = batch.coupled_batch(positions, wp_from, wp_to, d_h, d_v, velocities, attitudes)
+    commands = [los.coupled(positions[i], wp_from[i], wp_to[i], d_h[i], d_v[i],
+                            velocities[i], attitudes[i]) for i in range(n)]
+    _assert_rows_equal(out, commands, positions, wp_from)
+
+
+@pytest.mark.parametrize('bad', [[5.0, 0.0], [5.0, math.nan], [[5.0, 5.0]], [5.0, -1.0]])
+def test_coupled_batch_refuses_a_per_row_lookahead_that_is_no_distance(bad):
+    p = np.zeros((2, 3))
+    b = np.array([[10.0, 0.0, 0.0], [0.0, 10.0, 0.0]])
+    with pytest.raises(ValueError, match='lookahead_v must be finite distances > 0 m, one '
+                                         'per row'):
+        batch.coupled_batch(p, p, b, 5.0, bad)

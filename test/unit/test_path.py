@@ -885,3 +885,21 @@ def test_radius_errors_and_the_too_short_segment_are_spelled_out():
                             [30.0, 2.5, 0.0]], 3.0)
     assert str(error.value) == ('acceptance radius 3 m must be smaller than every segment; '
                                 'segment 1 ([10.0, 0.0, 0.0] -> [10.0, 2.5, 0.0]) is 2.5 m long')
+
+
+def test_the_segment_table_holds_each_segment_and_is_a_copy():
+    pm = PathManager(2.0)
+    assert pm.segment_table.shape == (0, 22)
+    points = [[0.0, 0.0, 0.0], [30.0, 0.0, 0.0], [30.0, 40.0, 10.0]]
+    pm.set_path(points, points[0])
+    table = pm.segment_table
+    assert table.shape == (2, 22)
+    np.testing.assert_array_equal(table[:, 0:3], points[:2])
+    np.testing.assert_array_equal(table[:, 3:6], points[1:])
+    lengths = [30.0, math.sqrt(40.0 ** 2 + 10.0 ** 2)]
+    np.testing.assert_allclose(table[:, 9], lengths)
+    np.testing.assert_allclose(table[:, 6:9], np.diff(points, axis=0) / np.c_[lengths])
+    np.testing.assert_allclose(table[:, 13], [lengths[1], 0.0])     # flown after it
+    np.testing.assert_allclose(table[:, 16], lengths)               # straight part's end
+    table[:] = 0.0
+    assert pm.segment_table[0, 9] == 30.0
