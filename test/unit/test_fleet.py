@@ -59,12 +59,6 @@ def _mixed():
     ]
 
 
-@pytest.fixture(scope='module')
-def mixed():
-    specs = _mixed()
-    return specs, run_missions(specs), run_missions(specs, backend='vectorized')
-
-
 def _assert_same(result, expected):
     """Assert ``result`` is ``expected`` to rounding: every signal, every field."""
     assert result.spec == expected.spec
@@ -86,15 +80,13 @@ def _assert_same(result, expected):
     assert result.wall_time > 0.0
 
 
-def test_a_mixed_fleet_flies_as_the_serial_runner_flies_each_mission(mixed):
-    specs, serial, fleet = mixed
+def test_a_mixed_fleet_flies_as_the_serial_runner_flies_each_mission():
+    specs = _mixed()
+    serial, fleet = run_missions(specs), run_missions(specs, backend='vectorized')
     assert len(fleet) == len(specs)
     for result, expected in zip(fleet, serial):
         _assert_same(result, expected)
-
-
-def test_the_mixed_fleet_exercises_what_it_is_meant_to(mixed):
-    _, serial, _ = mixed
+    # the fleet exercises what it is meant to
     assert {r.completed for r in serial} == {True, False}
     assert len({len(r.t) for r in serial}) >= 8                 # different lengths
     assert serial[9].pitch_limit_count > 0                      # the pitch bound
@@ -161,8 +153,7 @@ def _number(low: float, high: float):
 
 _angle = _number(-1.2, 1.2)
 _rate = _number(-0.6, 0.6)
-_MODELS = {name: (vehicle.model(vehicle.plant(name)), vehicle.BatchModel(vehicle.plant(name)))
-           for name in ('remus100', 'mss_remus100')}
+_PLANTS = {name: vehicle.plant(name) for name in ('remus100', 'mss_remus100')}
 
 
 @settings(max_examples=40, deadline=None)
@@ -171,10 +162,10 @@ _MODELS = {name: (vehicle.model(vehicle.plant(name)), vehicle.BatchModel(vehicle
                        _number(-0.5, 0.5), _rate, _rate),
        actuators=st.tuples(_number(-5, 10), _number(-0.3, 0.3), _number(-0.3, 0.3)),
        current=st.tuples(_number(-0.5, 0.5), _number(-0.5, 0.5), _number(-0.2, 0.2)),
-       plant=st.sampled_from(sorted(_MODELS)))
+       plant=st.sampled_from(sorted(_PLANTS)))
 def test_the_batch_model_is_the_scalar_model_column_by_column(
         state, actuators, current, plant):
-    scalar, batch = _MODELS[plant]
+    scalar, batch = vehicle.model(_PLANTS[plant]), vehicle.BatchModel(_PLANTS[plant])
     # two columns: the drawn one and a mirrored one (another sign of every velocity)
     mirrored = state[:5] + tuple(-v for v in state[5:])
     s = np.array([state, mirrored]).T
