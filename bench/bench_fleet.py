@@ -4,11 +4,11 @@ Benchmark: the vectorised fleet against serial runs, by fleet size (issue 13, it
 ``run_missions(specs, backend='vectorized')`` against ``backend='serial'`` on the same
 specs, both timed in this run, for fleets of 1 to 300 missions: a sweep of lookahead x
 current x path (three path lengths, so the missions finish at different times), plain
-LOS (the guidance the fleet vectorises). At the largest size also a fleet of ILOS / ALOS
+LOS (the guidance the fleet vectorises). At the target size also a fleet of ILOS / ALOS
 missions, whose guidance runs per vehicle (only the physics vectorised). Per size: the
-wall time of each, their ratio (the speed-up), the largest difference of the final
-positions and whether the completions agree, and the peak memory (tracemalloc) of the
-vectorised run, results included, in a run of its own.
+wall time of each (interleaved, :func:`compare`), their ratio (the speed-up), the
+largest difference of the final positions and whether the completions agree, and the
+peak memory (tracemalloc) of the vectorised run, results included, in a run of its own.
 
 Target: a speed-up of at least 8 at about 100 missions.
 """
@@ -47,25 +47,40 @@ def sweep(missions: int, duration: float, law: str = 'los') -> List[Any]:
     return specs
 
 
-def compare(specs: Sequence[Any], repetitions: int) -> Dict[str, Any]:
-    """Time serial and vectorised runs of ``specs`` (alternating); check they agree."""
+def compare(specs: Sequence[Any], rounds: int = 3) -> Dict[str, Any]:
+    """
+    Time serial and vectorised runs of ``specs`` interleaved; check they agree.
+
+    The serial run is timed in ``rounds`` parts (its time is the sum), each followed by
+    a whole vectorised run (its time is the median), so a change of the machine's load
+    falls on both alike. Fleets smaller than ``rounds`` are timed whole, ``rounds`` times.
+    """
     import numpy as np
     from quatlos_ros.sim import run_missions
-    times: Dict[str, List[float]] = {'serial': [], 'vectorized': []}
-    results: Dict[str, Any] = {}
-    for _ in range(repetitions):
-        for backend in ('serial', 'vectorized'):
-            t0 = time.perf_counter()
-            results[backend] = run_missions(specs, backend=backend)
-            times[backend].append(time.perf_counter() - t0)
-    serial, fleet = results['serial'], results['vectorized']
+    n = len(specs)
+    parts = [specs[lo::rounds] for lo in range(rounds)] if n >= rounds else [specs] * rounds
+    serial_s, fleet_s, serial = [], [], []
+    for part in parts:
+        t0 = time.perf_counter()
+        serial.append(run_missions(part))
+        serial_s.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        fleet = run_missions(specs, backend='vectorized')
+        fleet_s.append(time.perf_counter() - t0)
+    if n >= rounds:
+        ordered = [None] * n
+        for lo, results in enumerate(serial):
+            ordered[lo::rounds] = results
+        serial, serial_time = ordered, sum(serial_s)
+    else:
+        serial, serial_time = serial[0], statistics.median(serial_s)
+    vectorized_time = statistics.median(fleet_s)
     differences = [float(np.abs(a.position[-1] - b.position[-1]).max())
                    for a, b in zip(serial, fleet)]
-    ratios = [s / v for s, v in zip(times['serial'], times['vectorized'])]
-    return {'missions': len(specs),
-            'serial_s': statistics.median(times['serial']),
-            'vectorized_s': statistics.median(times['vectorized']),
-            'speedup': statistics.median(ratios),
+    return {'missions': n,
+            'serial_s': serial_time,
+            'vectorized_s': vectorized_time,
+            'speedup': common.ratio(serial_time, vectorized_time),
             'max_final_position_difference_m': max(differences),
             'same_completions': all((a.completed, a.completion_time)
                                     == (b.completed, b.completion_time)
@@ -102,13 +117,13 @@ def run(quick: bool = False, results_dir: Optional[str] = None) -> Dict[str, Any
     points = []
     for n in sizes:
         specs = sweep(n, duration)
-        point = compare(specs, repetitions=3 if n <= 10 else 1)
+        point = compare(specs)
         point['memory_bytes'] = peak_memory(specs)
         point['memory_bytes_per_mission'] = point['memory_bytes'] / n
         points.append(point)
         print(f'  {n} missions: speed-up {point["speedup"]:.2f}', file=sys.stderr)
     largest = sizes[-1] if quick else TARGET_SIZE
-    mixed = compare(sweep(largest, duration, law='mixed'), repetitions=1)
+    mixed = compare(sweep(largest, duration, law='mixed'))
     at_target = next((p for p in points if p['missions'] == largest), points[-1])
     figures = [
         _figure('speedup_at_target_size',
