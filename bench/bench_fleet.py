@@ -127,13 +127,13 @@ def run(quick: bool = False, results_dir: Optional[str] = None) -> Dict[str, Any
     at_target = next((p for p in points if p['missions'] == largest), points[-1])
     figures = [
         _figure('speedup_at_target_size',
-                f'vectorised fleet of {largest} plain-LOS missions, wall time',
-                at_target['vectorized_s'], 's', at_target['serial_s'],
-                'the same missions run serially'),
+                f'vectorised fleet of {largest} plain-LOS missions, throughput',
+                largest / at_target['vectorized_s'], 'missions/s',
+                largest / at_target['serial_s'], 'the same missions run serially'),
         _figure('speedup_per_vehicle_guidance',
                 f'vectorised fleet of {largest} ILOS / ALOS missions (guidance per '
-                'vehicle), wall time', mixed['vectorized_s'], 's', mixed['serial_s'],
-                'the same missions run serially'),
+                'vehicle), throughput', largest / mixed['vectorized_s'], 'missions/s',
+                largest / mixed['serial_s'], 'the same missions run serially'),
         _figure('memory_per_mission_largest',
                 f'peak memory per mission, fleet of {points[-1]["missions"]}',
                 points[-1]['memory_bytes_per_mission'], 'B',

@@ -56,6 +56,10 @@ def _mixed():
         _mission(L_PATH, 18.0, GuidanceConfig(law='ilos'), VehicleSetup(params=mss)),
         _mission(L_PATH[:2], 15.0, setup=VehicleSetup(params=quick, physics_rate=20.0),
                  guidance_rate=5.0),
+        _mission(L_PATH, 20.0, GuidanceConfig(start_from_current_position=True),
+                 VehicleSetup(initial_state=(-8.0, 6.0, 1.0, 0.0, 0.3, 1.5, 0, 0, 0, 0))),
+        _mission(L_PATH, 20.0, GuidanceConfig(select_segment_by_projection=False),
+                 VehicleSetup(initial_state=(20.0, 20.0, 4.0, 0.0, 0.0, 1.5, 0, 0, 0, 0))),
     ]
 
 
@@ -94,6 +98,8 @@ def test_a_mixed_fleet_flies_as_the_serial_runner_flies_each_mission():
     assert serial[5].completed and serial[5].duration == 40.0   # flown on after 'stop'
     assert abs(serial[6].along_track_error[-1]) > 30.0          # extrapolated
     assert np.abs(serial[2].drift_estimate).max() > 0.0         # ILOS integrated
+    assert len(serial[13].waypoints) == 4                       # the position prepended
+    assert serial[14].active_segment[0] == 0                  # not the nearer segment 1
 
 
 def test_missions_of_different_lengths_finish_independently():
