@@ -26,7 +26,7 @@ depends on the rows beside it.
 
 import functools
 import math
-from typing import Callable, NamedTuple, Optional, Tuple
+from typing import Callable, NamedTuple, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -144,9 +144,17 @@ class _Rows:
         return (self.p[lo:hi], _rows_of(self.p0, lo, hi), angles,
                 _rows_of(self.vel, lo, hi), att)
 
-    def evaluate(self, kernel: Callable[[tuple, LOSBatch], None]) -> LOSBatch:
-        """Run ``kernel(chunk, out)`` over the chunks, writing into the result arrays."""
+    def evaluate(self, kernel: Callable[..., None], per_row: Sequence = ()) -> LOSBatch:
+        """
+        Run ``kernel(chunk, out, *per_row)`` over the chunks, writing into the result arrays.
+
+        ``per_row``: further arguments of the kernel, each a number shared by every row or
+        an array (N,) of one per row, handed to the kernel a chunk at a time.
+        """
         n = self.n
+        for a in per_row:
+            if np.ndim(a) == 1 and len(a) != n:
+                raise ValueError(f'a per-row argument has {len(a)} rows, positions {n}')
         q = np.empty((n, 4))
         errors = np.empty((3, n))           # along, cross, vertical: contiguous rows
         los_point = np.empty((n, 3))
@@ -154,13 +162,24 @@ class _Rows:
             hi = min(lo + BATCH_CHUNK, n)
             out = LOSBatch(q[lo:hi], errors[0, lo:hi], errors[1, lo:hi], errors[2, lo:hi],
                            los_point[lo:hi])
-            kernel(self.chunk(lo, hi), out)
+            kernel(self.chunk(lo, hi), out,
+                   *(a[lo:hi] if np.ndim(a) == 1 else a for a in per_row))
         out = LOSBatch(q, errors[0], errors[1], errors[2], los_point)
         return LOSBatch(*(f[0] for f in out)) if self.single else out
 
 
 # ---------------------------------------------------------------------------------------
 # Geometry (MATH.md §2)
+
+
+def _lookaheads(name: str, value) -> Union[float, np.ndarray]:
+    """Return a lookahead (m): one for every row, or an array (N,) of one per row."""
+    if np.ndim(value) == 0:
+        return check_lookahead(name, value)
+    a = np.asarray(value, dtype=float)
+    if a.ndim != 1 or not np.all(np.isfinite(a) & (a > 0.0)):
+        raise ValueError(f'{name} must be finite distances > 0 m, one per row, got {value!r}')
+    return a
 
 
 def _track_errors(p, p0, c_h, s_h, c_v, s_v, x_e, y_e, z_e) -> None:
@@ -284,13 +303,17 @@ def coupled_batch(positions, wp_from, wp_to, lookahead_h: float, lookahead_v: fl
                   min_speed: float = DEFAULT_MIN_SPEED,
                   compensate_sideslip: bool = True,
                   compensate_angle_of_attack: bool = True) -> LOSBatch:
-    """Vectorised :func:`~quatlos_ros.guidance.los.coupled` (MATH.md §3.3, §5)."""
-    delta_h = check_lookahead('lookahead_h', lookahead_h)
-    delta_v = check_lookahead('lookahead_v', lookahead_v)
+    """
+    Vectorised :func:`~quatlos_ros.guidance.los.coupled` (MATH.md §3.3, §5).
+
+    ``lookahead_h`` and ``lookahead_v`` (m): one for all rows, or one per row, (N,).
+    """
+    delta_h = _lookaheads('lookahead_h', lookahead_h)
+    delta_v = _lookaheads('lookahead_v', lookahead_v)
     sideslip = velocities is not None and compensate_sideslip
     attack = velocities is not None and compensate_angle_of_attack
 
-    def kernel(rows, out: LOSBatch) -> None:
+    def kernel(rows, out: LOSBatch, delta_h, delta_v) -> None:
         p, p0, (c_h, s_h, c_v, s_v), vel, att = rows
         q, x_e, y_e, z_e, los_point = out
         _track_errors(p, p0, c_h, s_h, c_v, s_v, x_e, y_e, z_e)
@@ -305,7 +328,8 @@ def coupled_batch(positions, wp_from, wp_to, lookahead_h: float, lookahead_v: fl
                 c_th, s_th, *_velocity_direction(vel[..., 0], vel[..., 2], min_speed))
         _quaternion(q, *_half_vector(c_psi, s_psi), *_half_vector(c_th, s_th))
         _los_point(los_point, p0, x_e + delta_h, (c_v * c_h, c_v * s_h, -s_v))
-    return _Rows(positions, wp_from, wp_to, velocities, attitudes).evaluate(kernel)
+    return _Rows(positions, wp_from, wp_to, velocities, attitudes).evaluate(
+        kernel, (delta_h, delta_v))
 
 
 def horizontal_batch(positions, wp_from, wp_to, lookahead: float, velocities=None, *,

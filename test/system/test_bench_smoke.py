@@ -41,6 +41,8 @@ EXPECTED = {
     'sim': ['single_vehicle.speed_whole_call.median', 'single_vehicle.speed_loop_only.median',
             'batch.0.speed_aggregate', 'batch.1.speed_aggregate',
             'profile_ros_free.0.share_own_time'],
+    'fleet': ['speedup_vs_fleet_size.0.speedup', 'speedup_vs_fleet_size.1.speedup',
+              'speedup_vs_fleet_size.1.memory_bytes'],
     'lockstep': ['cycles_per_s.nodes_with_clock', 'cycles_per_s.bare_with_clock',
                  'ratio_nodes_over_bare.median', 'real_time_factor',
                  'cpu_us_per_cycle.nodes_with_clock.guidance.main',
@@ -120,9 +122,9 @@ def test_benchmark_json_has_machine_figures_and_targets(quick_results, name):
             assert isinstance(f['ratio'], (int, float)) and math.isfinite(f['ratio']), f
 
 
-def test_run_all_quick_writes_the_latency_plot(quick_results):
+def test_run_all_quick_writes_the_latency_and_fleet_plots(quick_results):
     _, output, out = quick_results
-    png = out / 'latency.png'
-    assert png.exists(), output[-3000:]
-    assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
-    assert not (out / 'fleet_speedup.png').exists()       # no fleet results yet
+    for name in ('latency.png', 'fleet_speedup.png'):
+        png = out / name
+        assert png.exists(), f'{name}:\n{output[-3000:]}'
+        assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
