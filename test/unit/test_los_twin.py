@@ -17,6 +17,7 @@ inputs across all the branches at once.
 import dis
 import inspect
 import math
+import os
 import struct
 import sys
 
@@ -128,6 +129,12 @@ def test_coupled_equals_its_readable_twin_bitwise_on_each_branch(name):
     _assert_twins_agree(BRANCH_CASES[name])
 
 
+# A check of the examples, not of the law: under mutmut (docs/mutation-testing.md)
+# `los.coupled` is a trampoline to the original or a mutant, so there is no one code object
+# to trace, and a mutant would fail this test for running different lines, not for being
+# wrong.
+@pytest.mark.skipif('MUTANT_UNDER_TEST' in os.environ,
+                    reason='traces the code of los.coupled, a trampoline under mutmut')
 def test_branch_cases_reach_every_line_of_the_inlined_law():
     code = los.coupled.__code__
     executed = set()
