@@ -27,6 +27,15 @@ def test_check_refuses_a_radius_not_below_the_shortest_segment_and_changes_nothi
     assert g.config == before
 
 
+def test_check_measures_a_one_segment_path_too_and_says_which_limit_it_broke():
+    g = Guidance(GuidanceConfig(acceptance_radius=2.0))
+    g.set_path([[0.0, 0.0, 0.0], [0.0, 6.0, 8.0]])                   # one 10 m segment
+    (reason,) = g.check(GuidanceConfig(acceptance_radius=10.0))
+    assert reason == ('acceptance radius 10 m must be smaller than the shortest segment '
+                      'of the current path (10 m)')
+    assert g.check(GuidanceConfig(acceptance_radius=9.5)) == []
+
+
 def test_check_without_a_path_is_the_config_validation():
     g = Guidance()
     assert g.check(GuidanceConfig(acceptance_radius=500.0)) == []

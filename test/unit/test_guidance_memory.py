@@ -155,6 +155,31 @@ def test_the_time_varying_lookahead_follows_the_errors_and_is_constant_without_d
     assert time_varying_lookahead(1e3, 8.0, 2.0, 0.3) == 2.0
 
 
+@pytest.mark.parametrize('decay', [0.05, 1.0, 3.0])
+def test_the_time_varying_lookahead_decays_as_a_gaussian_of_the_error(decay):
+    """(Delta - Delta_min) / (Delta_max - Delta_min) = exp(-gamma e^2), both signs of e."""
+    assert time_varying_lookahead(0.0, 8.0, 2.0, decay) == 8.0
+    for error in (0.3, -0.7, 1.0, 1.6):
+        fraction = (time_varying_lookahead(error, 8.0, 2.0, decay) - 2.0) / 6.0
+        assert math.log(fraction) == pytest.approx(-decay * error * error, rel=1e-12)
+
+
+@pytest.mark.parametrize('yaw', [0.0, 0.6, math.pi / 2.0, -2.5])
+def test_on_a_vertical_segment_the_lookahead_follows_the_errors_seen_from_the_heading(yaw):
+    """A vertical segment takes its azimuth from the heading (MATH.md §2), so do the lookaheads."""
+    cfg = GuidanceConfig(lookahead_horizontal=8.0, lookahead_horizontal_min=2.0,
+                         lookahead_horizontal_decay=0.1, lookahead_vertical=6.0,
+                         lookahead_vertical_min=3.0, lookahead_vertical_decay=0.5)
+    g = _guidance(cfg, path=[[0.0, 0.0, 0.0], [0.0, 0.0, 60.0]])
+    out = g.step((3.0, 4.0, 10.0), None, quat.from_yaw_pitch(yaw, -1.2))
+    assert out.lookahead_horizontal == time_varying_lookahead(out.cross_track_error, 8.0,
+                                                              2.0, 0.1)
+    assert out.lookahead_vertical == time_varying_lookahead(out.vertical_track_error, 6.0,
+                                                            3.0, 0.5)
+    # The cross-track error is the offset to starboard of the heading (MATH.md §1.5).
+    assert out.cross_track_error == pytest.approx(-3.0 * math.sin(yaw) + 4.0 * math.cos(yaw))
+
+
 @pytest.mark.parametrize('changes, field', [
     ({'alos_max_estimate': 1.5, 'alos_projection_margin': 0.1}, 'alos_max_estimate'),
     ({'lookahead_horizontal_min': 9.0, 'lookahead_horizontal_decay': 0.1},
