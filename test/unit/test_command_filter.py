@@ -48,6 +48,19 @@ def test_small_errors_decay_as_backward_euler_of_the_bandwidth():
         assert _angle_of(state) == pytest.approx(expected, rel=2e-7, abs=1e-15)
 
 
+@pytest.mark.parametrize('omega, h', [(0.5, 0.1), (2.0, 0.25), (0.2, 1.0)])
+def test_the_filter_object_decays_small_errors_at_its_bandwidth_in_both_planes(omega, h):
+    """Heading and pitch errors shrink by 1 / (1 + omega h) per step (MATH.md §9.5)."""
+    f = CommandFilter(omega)
+    f.step(quat.from_yaw_pitch(0.4, -0.1), h)
+    for k in range(1, 40):
+        q = f.step(quat.from_yaw_pitch(0.4 + 1e-3, -0.1 - 1e-3), h)
+        remaining = (1.0 + omega * h) ** -k
+        psi, theta = quat.to_yaw_pitch(q)
+        assert psi - 0.4 == pytest.approx(1e-3 * (1.0 - remaining), rel=1e-6)
+        assert theta + 0.1 == pytest.approx(-1e-3 * (1.0 - remaining), rel=1e-6)
+
+
 def test_the_filter_starts_on_the_command_holds_without_time_and_keeps_zero_roll():
     f = CommandFilter(1.0)
     first = quat.from_yaw_pitch(0.3, -0.2)

@@ -160,15 +160,49 @@ def test_new_ilos_gain_keeps_the_correction_it_makes():
     assert 0.1 * after.z_int == pytest.approx(0.25 * before.z_int)
 
 
-def test_a_smaller_alos_bound_clamps_the_estimates_and_their_pairs():
-    estimator = DriftEstimator(ALOS._replace(gamma_h=1.0))
+def test_an_ilos_gain_set_to_or_from_zero_keeps_the_integral():
+    """A zero kappa makes no correction to keep: the integral stays as it is (MATH.md §8.5)."""
+    estimator = DriftEstimator(ILOS)
+    for _ in range(50):
+        estimator.integrate(0.1, 2.0, -1.0, 8.0, 8.0)
+    before = estimator.estimate
+    estimator.configure(ILOS._replace(kappa_h=0.0, kappa_v=0.0))
+    assert estimator.estimate == before
+    estimator.configure(ILOS)
+    assert estimator.estimate == before
+
+
+@pytest.mark.parametrize('old, new, side', [
+    ((BOUND, MARGIN), (0.1, MARGIN), 1.0),
+    ((1.0, 0.25), (0.125, 0.125), -1.0),    # a clamp by exactly +1 rad: -1.25 -> -0.25
+], ids=['small', 'one-radian'])
+def test_a_smaller_alos_bound_clamps_the_estimates_and_their_pairs(old, new, side):
+    estimator = DriftEstimator(ALOS._replace(gamma_h=1.0, bound=old[0], margin=old[1]))
     for _ in range(20):
-        estimator.integrate(1.0, 50.0, 0.0, 8.0, 8.0)
-    assert estimator.estimate.beta_hat == pytest.approx(BOUND + MARGIN)
-    estimator.configure(ALOS._replace(bound=0.1))
-    assert estimator.estimate.beta_hat == pytest.approx(0.1 + MARGIN)
+        estimator.integrate(1.0, side * 50.0, 0.0, 8.0, 8.0)
+    assert estimator.estimate.beta_hat == pytest.approx(side * sum(old))
+    estimator.configure(ALOS._replace(bound=new[0], margin=new[1]))
+    assert estimator.estimate.beta_hat == pytest.approx(side * sum(new))
     c, s = estimator.beta_hat_cos_sin
-    assert math.atan2(s, c) == pytest.approx(0.1 + MARGIN, abs=1e-14)
+    assert math.atan2(s, c) == pytest.approx(side * sum(new), abs=1e-14)
+
+
+def test_a_smaller_alos_bound_clamps_both_signs_and_keeps_estimates_within_it():
+    estimator = DriftEstimator(ALOS._replace(gamma_h=1.0, gamma_v=0.0005))
+    for _ in range(20):
+        estimator.integrate(1.0, -50.0, 10.0, 8.0, 8.0)
+    before = estimator.estimate
+    alpha_pair = estimator.alpha_hat_cos_sin
+    assert before.beta_hat == pytest.approx(-(BOUND + MARGIN))
+    assert 0.0 < before.alpha_hat < 0.1
+    estimator.configure(ALOS._replace(bound=0.1))
+    after = estimator.estimate
+    assert after.beta_hat == pytest.approx(-(0.1 + MARGIN))
+    c, s = estimator.beta_hat_cos_sin
+    assert math.atan2(s, c) == pytest.approx(-(0.1 + MARGIN), abs=1e-14)
+    # Within the new bound plus margin: untouched, scalar and pair (bumpless, MATH.md §8.5).
+    assert after.alpha_hat == before.alpha_hat
+    assert estimator.alpha_hat_cos_sin == alpha_pair
 
 
 def test_a_change_of_law_resets_the_states():
