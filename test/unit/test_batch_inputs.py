@@ -92,11 +92,12 @@ def test_batch_forms_compute_in_double_precision_for_float32_and_integer_input()
     vertical_to = wp_from.copy()
     vertical_to[:, 2] += 20.0
     attitudes32 = attitudes.astype(np.float32)
-    got = los.coupled_batch(positions, wp_from, vertical_to, 7.0, 9.0, None, attitudes32)
-    want = los.coupled_batch(positions, wp_from, vertical_to, 7.0, 9.0, None,
-                             attitudes32.astype(float))
-    for g, w in zip(got, want):
-        np.testing.assert_array_equal(g, w)
+    for to, vel in ((vertical_to, None), (wp_to, velocities)):   # heading; sideslip's pitch
+        got = los.coupled_batch(positions, wp_from, to, 7.0, 9.0, vel, attitudes32)
+        want = los.coupled_batch(positions, wp_from, to, 7.0, 9.0, vel,
+                                 attitudes32.astype(float))
+        for g, w in zip(got, want):
+            np.testing.assert_array_equal(g, w)
     ints = los.coupled_batch([[3, 4, 5]], [0, 0, 0], [10, 0, 0], 8.0, 8.0)
     floats = los.coupled_batch([[3.0, 4.0, 5.0]], [0.0, 0.0, 0.0], [10.0, 0.0, 0.0], 8.0, 8.0)
     for g, w in zip(ints, floats):

@@ -124,6 +124,40 @@ def test_entry_and_exit_tangents_are_the_legs():
     assert to_go == pytest.approx(0.0, abs=1e-12)
 
 
+@pytest.mark.parametrize('turn', [math.pi / 3.0, -math.pi / 3.0, 2.0, -2.0])
+@pytest.mark.parametrize('dz', [(0.0, 0.0), (6.0, 6.0), (-4.0, 8.0)],
+                         ids=['level', 'dive', 'mixed'])
+def test_the_projection_holds_the_ends_and_follows_the_helix_of_any_arc(turn, dz):
+    """Entry point behind the arc or at its centre, exit point past it, the helix between."""
+    row = fillets.build(_corner(turn, dz=dz), 10.0).rows[1].tolist()
+    centre, radius, sweep = np.array(row[:2]), row[COL['radius']], abs(turn)
+    t_in = np.array(row[COL['tix']:COL['tiz'] + 1])
+    t_out = np.array(row[COL['tox']:COL['toz'] + 1])
+    a, b = np.array(row[COL['ax']:COL['ay'] + 1]), np.array(row[COL['bx']:COL['by'] + 1])
+    full = math.hypot(radius * sweep, t_out[2] - t_in[2])     # 3-D length of the helix
+    for where, expected_foot, expected_to_go in (
+            (centre, t_in, full),                              # the centre: no direction
+            (t_in[:2] - 5.0 * a, t_in, full),                  # on the leg, before the arc
+            (t_out[:2] + 5.0 * b, t_out, 0.0)):                # on the next leg, past it
+        foot, _, to_go = fillets.arc_track(where[0], where[1], row)
+        np.testing.assert_allclose(foot, expected_foot, atol=1e-9)
+        assert to_go == pytest.approx(expected_to_go, abs=1e-9)
+
+    def helix_foot(sigma):
+        """Project the point 2 m outside the arc at sigma from the entry radius."""
+        e0 = complex(row[COL['e0x']], row[COL['e0y']]) * np.exp(1j * row[COL['sign']] * sigma)
+        p = complex(*centre) + (radius + 2.0) * e0
+        return fillets.arc_track(p.real, p.imag, row)
+
+    for fraction in (0.25, 0.5, 0.9):
+        sigma = fraction * sweep
+        foot, ahead, to_go = helix_foot(sigma)
+        assert to_go == pytest.approx((1.0 - fraction) * full, rel=1e-12)
+        chord = np.subtract(helix_foot(sigma + 1e-5)[0], helix_foot(sigma - 1e-5)[0])
+        np.testing.assert_allclose(np.subtract(ahead, foot), chord / np.linalg.norm(chord),
+                                   atol=1e-8)
+
+
 def test_outside_a_starboard_turn_the_law_sees_a_port_cross_track_error():
     """MATH.md §9.3: y_e = lambda (R - |p - C|), positive to starboard of the arc."""
     manager = PathManager(3.0, turn_radius=10.0)
