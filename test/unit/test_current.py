@@ -24,8 +24,9 @@ def test_the_schedule_is_linear_between_breakpoints_and_held_after_the_last():
     assert CurrentSchedule((0.2, 0.0, 0.0)).constant
 
 
-@given(st.floats(0.0, 30.0))
+@given(st.floats(-10.0, 30.0))
 def test_the_schedule_matches_numpy_interpolation(t):
+    """Also before t = 0, where both hold the first current."""
     s = CurrentSchedule((0.2, 0.0, 0.0), BREAKPOINTS)
     times = [0.0, 10.0, 20.0]
     rows = [(0.2, 0.0, 0.0)] + [row[1:] for row in BREAKPOINTS]
@@ -44,6 +45,14 @@ def test_the_schedule_matches_numpy_interpolation(t):
 def test_invalid_breakpoints_are_refused_with_the_reason(rows, match):
     with pytest.raises(ValueError, match=match):
         checked_breakpoints(rows)
+
+
+def test_the_reason_names_the_setting_the_row_and_the_times_and_any_positive_start_is_fine():
+    with pytest.raises(ValueError) as refused:
+        checked_breakpoints(((5.0, 0.1, 0.0, 0.0), (4.0, 0.1, 0.0, 0.0)))
+    assert str(refused.value) == ('current_schedule[1]: times must be > 0 s and strictly '
+                                  'increasing, got t = 4.0 s after 5.0 s')
+    assert checked_breakpoints([[0.5, 0, 0, 0]]) == ((0.5, 0.0, 0.0, 0.0),)
 
 
 def test_a_schedule_that_holds_the_current_flies_as_the_constant_current_bitwise():
