@@ -279,6 +279,36 @@ def test_update_returns_the_three_actuator_commands():
     assert c._fields == vehicle.ACTUATOR_NAMES
 
 
+@pytest.mark.parametrize('attitude, q_desired, nu', [
+    ((1.0, 0.0, 0.0), quaternion.IDENTITY, NU),
+    (quaternion.IDENTITY, (1.0, 0.0, 0.0, 0.0, 0.0), NU),
+    (quaternion.IDENTITY, quaternion.IDENTITY, NU[:4]),
+], ids=['attitude', 'q_desired', 'nu'])
+def test_update_refuses_any_one_wrong_length_with_the_reason(attitude, q_desired, nu):
+    with pytest.raises(ValueError) as refused:
+        Autopilot(BARE).update(attitude, nu, q_desired, U, DT)
+    assert str(refused.value) == 'attitude and q_desired need 4 components, nu needs 5'
+
+
+@pytest.mark.parametrize('limit, q_desired, at_limit', [
+    # Nose straight up or down: no heading in the command, so the limit steers north, as
+    # the laws do without a heading (MATH.md §2).
+    (30.0, (0.5, -0.5, 0.5, 0.5), (0.0, 30.0)),
+    (30.0, (0.5, 0.5, -0.5, 0.5), (0.0, -30.0)),
+    # A hair beyond a tiny limit: cos(theta_d) rounds to 1, the heading is still kept.
+    (1e-7, quaternion.from_yaw_pitch(1.0, math.radians(2e-7)), (math.degrees(1.0), 1e-7)),
+], ids=['straight-up', 'straight-down', 'tiny-limit'])
+def test_a_pitch_command_without_a_clear_heading_is_limited_with_the_heading_it_has(
+        limit, q_desired, at_limit):
+    g = dataclasses.replace(BARE, max_pitch_command=math.radians(limit))
+    p = vehicle.remus100(max_fin_angle=math.radians(89.0))
+    attitude = quaternion.from_yaw_pitch(0.4, 0.1)
+    nu = (U, 0.0, 0.0, 0.05, -0.02)
+    limited = quaternion.from_yaw_pitch(*np.radians(at_limit))
+    np.testing.assert_allclose(_cmd(attitude, q_desired, nu, gains=g, params=p),
+                               _cmd(attitude, limited, nu, gains=g, params=p), atol=1e-12)
+
+
 @pytest.mark.parametrize('sign', [1.0, -1.0], ids=['nose-up', 'nose-down'])
 def test_pitch_command_beyond_the_limit_acts_as_the_limit_itself(sign):
     # The limit keeps the sign and the heading of the command: +-70 deg asked at a 30 deg
