@@ -127,7 +127,7 @@ def test_ilos_integrates_with_the_anti_windup_rate():
                                                pytest.approx(0.5 * 6.0 / 37.0))
     # The larger the corrected error, the slower the integrator (MATH.md §8.1).
     rates = [ilos_rate(2.0, 8.0, 0.25, integral) for integral in (0.0, 20.0, 80.0, 320.0)]
-    assert rates == sorted(rates, reverse=True) and rates[-1] > 0.0
+    assert all(a > b for a, b in zip(rates, rates[1:])) and rates[-1] > 0.0
 
 
 def test_only_the_planes_asked_for_integrate():
