@@ -416,7 +416,7 @@ def test_settings_refuse_each_invalid_field_by_name(group, name, value):
     with pytest.raises(ValueError) as error:
         group(**{name: value})
     message = str(error.value)
-    assert f'{group.__name__}.{name}' in message
+    assert message.startswith(f'{group.__name__}.{name}')      # the reason leads with it
     if isinstance(value, (float, str)):
         assert repr(value) in message
 
@@ -433,6 +433,14 @@ def test_physics_rate_must_be_a_whole_multiple_of_the_guidance_rate():
 def test_mission_spec_refuses_a_group_of_the_wrong_type(name, value):
     with pytest.raises(ValueError, match=f'MissionSpec.{name} must be'):
         MissionSpec(LINE, **{name: value})
+
+
+def test_vehicle_setup_refuses_parameters_of_the_wrong_type_and_says_how_to_make_them():
+    with pytest.raises(ValueError) as refused:
+        VehicleSetup(params={'mass': 30.0})
+    assert str(refused.value) == ('VehicleSetup.params must be an instance of '
+                                  'VehicleParameters (e.g. vehicle.remus100()), '
+                                  "got {'mass': 30.0}")
 
 
 def test_a_path_the_guidance_would_refuse_fails_where_the_spec_is_built():
