@@ -435,6 +435,16 @@ def test_mission_spec_refuses_a_group_of_the_wrong_type(name, value):
         MissionSpec(LINE, **{name: value})
 
 
+def test_vehicle_setup_normalises_numbers_to_floats_and_vectors_to_tuples():
+    setup = VehicleSetup(current_ned=[0, 1, 0], physics_rate=np.int64(40),
+                         current_schedule=[[10, 0, 0, 0]])
+    assert type(setup.physics_rate) is float and setup.physics_rate == 40.0
+    assert setup.current_ned == (0.0, 1.0, 0.0) and type(setup.current_ned[1]) is float
+    assert setup.current_schedule == ((10.0, 0.0, 0.0, 0.0),)
+    assert setup == VehicleSetup(current_ned=(0.0, 1.0, 0.0), physics_rate=40.0,
+                                 current_schedule=((10.0, 0.0, 0.0, 0.0),))
+
+
 def test_vehicle_setup_refuses_parameters_of_the_wrong_type_and_says_how_to_make_them():
     with pytest.raises(ValueError) as refused:
         VehicleSetup(params={'mass': 30.0})
