@@ -445,6 +445,27 @@ def test_vehicle_setup_normalises_numbers_to_floats_and_vectors_to_tuples():
                                  current_schedule=((10.0, 0.0, 0.0, 0.0),))
 
 
+def test_run_settings_normalise_numbers_to_floats_and_allow_a_zero_surge():
+    run = RunSettings(surge_speed=0, guidance_rate=np.int64(10), max_duration=100,
+                      convergence_threshold=np.float32(2.0))
+    values = (run.surge_speed, run.guidance_rate, run.max_duration, run.convergence_threshold)
+    assert values == (0.0, 10.0, 100.0, 2.0) and {type(v) for v in values} == {float}
+
+
+@pytest.mark.parametrize('field, value, reason', [
+    ('surge_speed', math.nan, 'a finite speed (m/s), got nan'),
+    ('guidance_rate', -1.0, 'a finite rate > 0 Hz, got -1.0'),
+    ('max_duration', 0.0, 'a finite time (s) > 0, got 0.0'),
+    ('convergence_threshold', 0.0, 'a finite distance (m) > 0, got 0.0'),
+    ('stop_on_complete', 'yes', "a bool, got 'yes'"),
+    ('velocity_feedback', 'gps', "one of ground, water, none, got 'gps'"),
+])
+def test_run_settings_refusals_give_the_unit_and_the_value(field, value, reason):
+    with pytest.raises(ValueError) as refused:
+        RunSettings(**{field: value})
+    assert str(refused.value) == f'RunSettings.{field} must be {reason}'
+
+
 def test_vehicle_setup_refuses_parameters_of_the_wrong_type_and_says_how_to_make_them():
     with pytest.raises(ValueError) as refused:
         VehicleSetup(params={'mass': 30.0})
