@@ -417,7 +417,7 @@ def test_settings_refuse_each_invalid_field_by_name(group, name, value):
     with pytest.raises(ValueError) as error:
         group(**{name: value})
     message = str(error.value)
-    assert f'{group.__name__}.{name}' in message
+    assert message.startswith(f'{group.__name__}.{name}')      # the reason leads with it
     if isinstance(value, (float, str)):
         assert repr(value) in message
 
@@ -434,6 +434,45 @@ def test_physics_rate_must_be_a_whole_multiple_of_the_guidance_rate():
 def test_mission_spec_refuses_a_group_of_the_wrong_type(name, value):
     with pytest.raises(ValueError, match=f'MissionSpec.{name} must be'):
         MissionSpec(LINE, **{name: value})
+
+
+def test_vehicle_setup_normalises_numbers_to_floats_and_vectors_to_tuples():
+    setup = VehicleSetup(current_ned=[0, 1, 0], physics_rate=np.int64(40),
+                         current_schedule=[[10, 0, 0, 0]])
+    assert type(setup.physics_rate) is float and setup.physics_rate == 40.0
+    assert setup.current_ned == (0.0, 1.0, 0.0) and type(setup.current_ned[1]) is float
+    assert setup.current_schedule == ((10.0, 0.0, 0.0, 0.0),)
+    assert setup == VehicleSetup(current_ned=(0.0, 1.0, 0.0), physics_rate=40.0,
+                                 current_schedule=((10.0, 0.0, 0.0, 0.0),))
+
+
+def test_run_settings_normalise_numbers_to_floats_and_allow_a_zero_surge():
+    run = RunSettings(surge_speed=0, guidance_rate=np.int64(10), max_duration=100,
+                      convergence_threshold=np.float32(2.0))
+    values = (run.surge_speed, run.guidance_rate, run.max_duration, run.convergence_threshold)
+    assert values == (0.0, 10.0, 100.0, 2.0) and {type(v) for v in values} == {float}
+
+
+@pytest.mark.parametrize('field, value, reason', [
+    ('surge_speed', math.nan, 'a finite speed (m/s), got nan'),
+    ('guidance_rate', -1.0, 'a finite rate > 0 Hz, got -1.0'),
+    ('max_duration', 0.0, 'a finite time (s) > 0, got 0.0'),
+    ('convergence_threshold', 0.0, 'a finite distance (m) > 0, got 0.0'),
+    ('stop_on_complete', 'yes', "a bool, got 'yes'"),
+    ('velocity_feedback', 'gps', "one of ground, water, none, got 'gps'"),
+])
+def test_run_settings_refusals_give_the_unit_and_the_value(field, value, reason):
+    with pytest.raises(ValueError) as refused:
+        RunSettings(**{field: value})
+    assert str(refused.value) == f'RunSettings.{field} must be {reason}'
+
+
+def test_vehicle_setup_refuses_parameters_of_the_wrong_type_and_says_how_to_make_them():
+    with pytest.raises(ValueError) as refused:
+        VehicleSetup(params={'mass': 30.0})
+    assert str(refused.value) == ('VehicleSetup.params must be an instance of '
+                                  'VehicleParameters (e.g. vehicle.remus100()), '
+                                  "got {'mass': 30.0}")
 
 
 def test_a_path_the_guidance_would_refuse_fails_where_the_spec_is_built():
