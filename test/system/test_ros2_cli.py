@@ -138,7 +138,9 @@ def test_readme_topic_echo_line_prints_the_desired_attitude(vehicle):
     finally:
         codes = procs.stop_all()
     # ros2cli turns Ctrl-C into exit code 2 (the signal's number), without a traceback.
-    assert list(codes.values()) in ([0], [2]), (codes, read_log(echo))
+    # Earlier tries that gave up before discovery found the type exited 1 by themselves.
+    assert codes[echo.pid] in (0, 2), (codes, read_log(echo))
+    assert all(code == 1 for pid, code in codes.items() if pid != echo.pid), codes
     assert 'Traceback' not in read_log(echo)
 
 
