@@ -124,6 +124,17 @@ def test_a_one_mission_fleet_equals_the_serial_flight():
     _assert_same(run_fleet([spec])[0], run_missions([spec])[0])
 
 
+def test_restoring_compensation_of_one_vehicle_holds_beside_one_without_it():
+    # one group (the same plant and rates), the compensated vehicle first: the group's
+    # restoring term must not take the last vehicle's setting for all
+    bare = VehicleSetup(gains=AutopilotGains(restoring_compensation=False))
+    specs = [_mission(DIVE, 8.0), _mission(DIVE, 8.0, setup=bare)]
+    serial = run_missions(specs)
+    assert not np.allclose(serial[0].tau, serial[1].tau)        # the setting matters
+    for result, expected in zip(run_missions(specs, backend='vectorized'), serial):
+        _assert_same(result, expected)
+
+
 def test_an_empty_list_gives_no_results():
     assert run_missions([], backend='vectorized') == []
     assert run_fleet(()) == []
