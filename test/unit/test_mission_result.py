@@ -117,6 +117,30 @@ def test_default_initial_state_starts_on_the_first_waypoint_heading_along_it():
     np.testing.assert_array_equal(s, vehicle.initial_state((1.0, 2.0, 0.0), psi=0.0, u=1.0))
 
 
+def test_default_initial_state_heads_north_on_a_vertical_first_segment_of_any_zero_sign():
+    # -0.0 - 0.0 is -0.0, and atan2(0.0, -0.0) is pi: the azimuth of no horizontal run
+    # must not come from the signs of zeros.
+    for start, end in (([0.0, 0.0, 0.0], [-0.0, 0.0, 10.0]),
+                       ([0.0, 0.0, 0.0], [-0.0, -0.0, 10.0])):
+        assert default_initial_state([start, end], 1.0)[4] == 0.0
+
+
+def test_default_initial_state_depends_on_the_first_segment_only():
+    later = [[1.0, 2.0, 0.0], [4.0, 6.0, 0.0], [math.nan, 0.0, math.inf]]
+    np.testing.assert_array_equal(
+        default_initial_state(later, 1.0),
+        vehicle.initial_state((1.0, 2.0, 0.0), psi=math.atan2(4.0, 3.0), u=1.0))
+
+
+@pytest.mark.parametrize('waypoints', [[['a', 'b', 'c'], ['d', 'e', 'f']],
+                                       [[0.0, None, 0.0], [1.0, 0.0, 0.0]],
+                                       [[0.0, 0.0, 0.0], [1.0, 0.0]]])
+def test_default_initial_state_of_waypoints_that_are_no_numbers_is_the_origin_at_rest(
+        waypoints):
+    np.testing.assert_array_equal(default_initial_state(waypoints, 1.5),
+                                  vehicle.initial_state(u=1.5))
+
+
 @pytest.mark.parametrize('waypoints', [[[1.0, 2.0, 3.0]], [[1.0, 2.0], [3.0, 4.0]],
                                        [1.0, 2.0, 3.0]])
 def test_default_initial_state_of_a_malformed_path_is_at_rest_heading_north_at_the_origin(
