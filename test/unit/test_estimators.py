@@ -35,7 +35,9 @@ def test_rotating_a_pair_equals_the_rotated_angle_to_rounding(angle, delta):
 def test_the_series_alone_serve_up_to_the_series_angle():
     for delta in np.linspace(-SERIES_ANGLE, SERIES_ANGLE, 1001):
         c, s = rotate_cos_sin(1.0, 0.0, float(delta))
-        assert abs(c - math.cos(delta)) <= 2.3e-16 and abs(s - math.sin(delta)) <= 2.3e-16
+        # to the ulp of each (the sine's is small near 0, so its delta^9 term counts)
+        assert abs(c - math.cos(delta)) <= math.ulp(math.cos(delta))
+        assert abs(s - math.sin(delta)) <= 2.0 * math.ulp(math.sin(delta))
 
 
 def test_a_zero_rotation_is_the_identity_and_a_non_finite_one_is_refused():
