@@ -2,6 +2,7 @@
 
 from dataclasses import replace
 import math
+import time
 
 from hypothesis import given, settings, strategies as st
 import numpy as np
@@ -133,6 +134,35 @@ def test_restoring_compensation_of_one_vehicle_holds_beside_one_without_it():
     assert not np.allclose(serial[0].tau, serial[1].tau)        # the setting matters
     for result, expected in zip(run_missions(specs, backend='vectorized'), serial):
         _assert_same(result, expected)
+
+
+def test_slowing_below_the_schedule_speed_on_reverse_thrust_flies_as_serial():
+    # from 2.5 m/s to 0.2 m/s: the thrust clipped at full reverse, then the fin gains held
+    # at the minimum schedule speed; beside a start on the nearer segment 1 (projection)
+    fast = (0.0, 0.0, 0.0, 0.0, 0.0, 2.5, 0.0, 0.0, 0.0, 0.0)
+    near_corner = (30.0, 12.0, 4.0, 0.0, 1.5, 1.5, 0.0, 0.0, 0.0, 0.0)
+    specs = [_mission(L_PATH[:2], 15.0, setup=VehicleSetup(initial_state=fast),
+                      surge_speed=0.2),
+             _mission(L_PATH, 10.0, setup=VehicleSetup(initial_state=near_corner)),
+             _mission(L_PATH, 10.0, _g(law='ilos'), VehicleSetup(current_ned=(0.0, 0.3, 0.0)))]
+    serial = run_missions(specs)
+    reverse = vehicle.remus100().max_reverse_thrust                # thrust lags its command
+    assert serial[0].tau[:, 0].min() == pytest.approx(-reverse, abs=1e-3)
+    assert serial[0].velocity[:, 0].min() < 0.3
+    assert serial[1].active_segment[0] == 1
+    for result, expected in zip(run_missions(specs, backend='vectorized'), serial):
+        _assert_same(result, expected)
+
+
+def test_a_group_all_on_schedules_from_still_water_feels_the_current():
+    setup = VehicleSetup(current_schedule=((4.0, 0.0, 0.4, 0.0),))
+    spec = _mission(L_PATH, 12.0, setup=setup)
+    expected = run_missions([spec])[0]
+    assert np.ptp(expected.position[:, 1]) > 0.0
+    started = time.perf_counter()
+    result = run_fleet([spec])[0]
+    assert result.wall_time <= time.perf_counter() - started
+    _assert_same(result, expected)
 
 
 def test_an_empty_list_gives_no_results():
