@@ -165,6 +165,14 @@ def test_a_group_all_on_schedules_from_still_water_feels_the_current():
     _assert_same(result, expected)
 
 
+def test_a_plant_without_a_rudder_flies_as_serial_with_no_rudder_command():
+    no_rudder = vehicle.remus100(N_uudr=0.0)
+    spec = _mission(DIVE, 6.0, setup=VehicleSetup(params=no_rudder))
+    expected = run_missions([spec])[0]
+    assert np.all(expected.tau[:, 1] == 0.0)
+    _assert_same(run_missions([spec], backend='vectorized')[0], expected)
+
+
 def test_an_empty_list_gives_no_results():
     assert run_missions([], backend='vectorized') == []
     assert run_fleet(()) == []
