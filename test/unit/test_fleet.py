@@ -173,6 +173,12 @@ def test_a_plant_without_a_rudder_flies_as_serial_with_no_rudder_command():
     _assert_same(run_missions([spec], backend='vectorized')[0], expected)
 
 
+def test_a_centre_of_gravity_ahead_of_the_buoyancy_is_compensated_as_serial():
+    # x_g != x_b: a restoring pitch moment at level trim too (the bgx term)
+    spec = _mission(DIVE, 6.0, setup=VehicleSetup(params=vehicle.remus100(x_g=0.02)))
+    _assert_same(run_missions([spec], backend='vectorized')[0], run_missions([spec])[0])
+
+
 def test_an_empty_list_gives_no_results():
     assert run_missions([], backend='vectorized') == []
     assert run_fleet(()) == []
