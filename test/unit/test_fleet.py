@@ -179,6 +179,19 @@ def test_a_centre_of_gravity_ahead_of_the_buoyancy_is_compensated_as_serial():
     _assert_same(run_missions([spec], backend='vectorized')[0], run_missions([spec])[0])
 
 
+def test_a_four_segment_path_with_a_vertical_leg_is_flown_to_its_end_as_serial():
+    path = [[0.0, 0.0, 0.0], [20.0, 0.0, 2.0], [20.0, 0.0, 8.0], [20.0, 20.0, 8.0],
+            [40.0, 20.0, 8.0]]
+    specs = [_mission(path, 80.0), _mission(path, 80.0, stop_on_complete=False),
+             _mission(path, 80.0, _g(end_behavior='stop'), stop_on_complete=False)]
+    assert all(vectorised_guidance(spec) for spec in specs)
+    serial = run_missions(specs)
+    assert all(r.completed and set(r.active_segment) == {0, 1, 2, 3} for r in serial)
+    assert serial[0].duration < serial[1].duration == 80.0
+    for result, expected in zip(run_missions(specs, backend='vectorized'), serial):
+        _assert_same(result, expected)
+
+
 def test_an_empty_list_gives_no_results():
     assert run_missions([], backend='vectorized') == []
     assert run_fleet(()) == []
