@@ -192,6 +192,14 @@ def test_a_four_segment_path_with_a_vertical_leg_is_flown_to_its_end_as_serial()
         _assert_same(result, expected)
 
 
+def test_a_mission_ending_at_its_first_update_leaves_the_others_as_serial():
+    specs = [_mission(L_PATH, 0.05), _mission(L_PATH, 3.0)]
+    serial = run_missions(specs)
+    assert len(serial[0].t) == 1
+    for result, expected in zip(run_missions(specs, backend='vectorized'), serial):
+        _assert_same(result, expected)
+
+
 def test_an_empty_list_gives_no_results():
     assert run_missions([], backend='vectorized') == []
     assert run_fleet(()) == []
