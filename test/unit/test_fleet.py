@@ -2,6 +2,7 @@
 
 from dataclasses import replace
 import math
+import time
 
 from hypothesis import given, settings, strategies as st
 import numpy as np
@@ -122,6 +123,81 @@ def test_missions_of_different_lengths_finish_independently():
 def test_a_one_mission_fleet_equals_the_serial_flight():
     spec = _mission(L_PATH, 25.0, setup=VehicleSetup(current_ned=(0.0, 0.2, 0.0)))
     _assert_same(run_fleet([spec])[0], run_missions([spec])[0])
+
+
+def test_restoring_compensation_of_one_vehicle_holds_beside_one_without_it():
+    # one group (the same plant and rates), the compensated vehicle first: the group's
+    # restoring term must not take the last vehicle's setting for all
+    bare = VehicleSetup(gains=AutopilotGains(restoring_compensation=False))
+    specs = [_mission(DIVE, 8.0), _mission(DIVE, 8.0, setup=bare)]
+    serial = run_missions(specs)
+    assert not np.allclose(serial[0].tau, serial[1].tau)        # the setting matters
+    for result, expected in zip(run_missions(specs, backend='vectorized'), serial):
+        _assert_same(result, expected)
+
+
+def test_slowing_below_the_schedule_speed_on_reverse_thrust_flies_as_serial():
+    # from 2.5 m/s to 0.2 m/s: the thrust clipped at full reverse, then the fin gains held
+    # at the minimum schedule speed; beside a start on the nearer segment 1 (projection)
+    fast = (0.0, 0.0, 0.0, 0.0, 0.0, 2.5, 0.0, 0.0, 0.0, 0.0)
+    near_corner = (30.0, 12.0, 4.0, 0.0, 1.5, 1.5, 0.0, 0.0, 0.0, 0.0)
+    specs = [_mission(L_PATH[:2], 15.0, setup=VehicleSetup(initial_state=fast),
+                      surge_speed=0.2),
+             _mission(L_PATH, 10.0, setup=VehicleSetup(initial_state=near_corner)),
+             _mission(L_PATH, 10.0, _g(law='ilos'), VehicleSetup(current_ned=(0.0, 0.3, 0.0)))]
+    serial = run_missions(specs)
+    reverse = vehicle.remus100().max_reverse_thrust                # thrust lags its command
+    assert serial[0].tau[:, 0].min() == pytest.approx(-reverse, abs=1e-3)
+    assert serial[0].velocity[:, 0].min() < 0.3
+    assert serial[1].active_segment[0] == 1
+    for result, expected in zip(run_missions(specs, backend='vectorized'), serial):
+        _assert_same(result, expected)
+
+
+def test_a_group_all_on_schedules_from_still_water_feels_the_current():
+    setup = VehicleSetup(current_schedule=((4.0, 0.0, 0.4, 0.0),))
+    spec = _mission(L_PATH, 12.0, setup=setup)
+    expected = run_missions([spec])[0]
+    assert np.ptp(expected.position[:, 1]) > 0.0
+    started = time.perf_counter()
+    result = run_fleet([spec])[0]
+    assert result.wall_time <= time.perf_counter() - started
+    _assert_same(result, expected)
+
+
+def test_a_plant_without_a_rudder_flies_as_serial_with_no_rudder_command():
+    no_rudder = vehicle.remus100(N_uudr=0.0)
+    spec = _mission(DIVE, 6.0, setup=VehicleSetup(params=no_rudder))
+    expected = run_missions([spec])[0]
+    assert np.all(expected.tau[:, 1] == 0.0)
+    _assert_same(run_missions([spec], backend='vectorized')[0], expected)
+
+
+def test_a_centre_of_gravity_ahead_of_the_buoyancy_is_compensated_as_serial():
+    # x_g != x_b: a restoring pitch moment at level trim too (the bgx term)
+    spec = _mission(DIVE, 6.0, setup=VehicleSetup(params=vehicle.remus100(x_g=0.02)))
+    _assert_same(run_missions([spec], backend='vectorized')[0], run_missions([spec])[0])
+
+
+def test_a_four_segment_path_with_a_vertical_leg_is_flown_to_its_end_as_serial():
+    path = [[0.0, 0.0, 0.0], [20.0, 0.0, 2.0], [20.0, 0.0, 8.0], [20.0, 20.0, 8.0],
+            [40.0, 20.0, 8.0]]
+    specs = [_mission(path, 80.0), _mission(path, 80.0, stop_on_complete=False),
+             _mission(path, 80.0, _g(end_behavior='stop'), stop_on_complete=False)]
+    assert all(vectorised_guidance(spec) for spec in specs)
+    serial = run_missions(specs)
+    assert all(r.completed and set(r.active_segment) == {0, 1, 2, 3} for r in serial)
+    assert serial[0].duration < serial[1].duration == 80.0
+    for result, expected in zip(run_missions(specs, backend='vectorized'), serial):
+        _assert_same(result, expected)
+
+
+def test_a_mission_ending_at_its_first_update_leaves_the_others_as_serial():
+    specs = [_mission(L_PATH, 0.05), _mission(L_PATH, 3.0)]
+    serial = run_missions(specs)
+    assert len(serial[0].t) == 1
+    for result, expected in zip(run_missions(specs, backend='vectorized'), serial):
+        _assert_same(result, expected)
 
 
 def test_an_empty_list_gives_no_results():
