@@ -13,6 +13,9 @@ import random
 from quatlos_ros.ros import loopback
 
 # Assigned, not defaulted: a hostile outer value (SUBNET, another peer) is overridden.
+# Spelled out here as well as in loopback.LOOPBACK_ENV, so a reader of this file sees it.
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ['ROS_STATIC_PEERS'] = '127.0.0.1'
 loopback.apply_loopback(os.environ)
 os.environ.setdefault('ROS_PYTHON_CHECK_FIELDS', '1')
 # A private domain per test run, so two runs on one machine never hear each other.

@@ -99,8 +99,10 @@ def test_fleet_launch_brings_up_two_namespaced_vehicles_from_one_command(
     for ns, msgs in odometry.items():
         # Lockstep without /clock: each vehicle's own simulation time, from 0.
         assert msgs[-1].header.stamp.sec < 1000, msgs[-1].header.stamp
+        # In lockstep a vehicle flies as fast as the round trip allows: on a quick machine
+        # the 180 m mission may already be flown (complete) by the time this looks.
         assert probe.wait(lambda: probe.value(f'/{ns}/guidance', diag.GUIDANCE_STATE)
-                          == 'following', 5.0), probe.status
+                          in ('following', 'complete'), 5.0), probe.status
         assert probe.wait(lambda: probe.value(f'/{ns}/auv_simulator',
                                               diag.SIMULATOR_LOCKSTEP) == 'true', 5.0)
     _stop_cleanly(procs, proc, expected=6)
