@@ -70,6 +70,10 @@ class PathRejected(ValueError):
         super().__init__(message)
         self.reason = reason
 
+    def __reduce__(self) -> Tuple[type, Tuple[str, str]]:
+        """Pickle as (reason, message): a sweep's worker process raises it to the parent."""
+        return PathRejected, (self.reason, str(self))
+
 
 class PathState(str, enum.Enum):
     """State of the path manager."""

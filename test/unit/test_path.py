@@ -932,3 +932,17 @@ def test_the_segment_table_holds_each_segment_and_is_a_copy():
     np.testing.assert_allclose(table[:, 16], lengths)               # straight part's end
     table[:] = 0.0
     assert pm.segment_table[0, 9] == 30.0
+
+
+def test_a_rejection_crosses_a_process_boundary_with_its_reason_and_message():
+    # Sweeps run missions in worker processes (run_missions(executor=...)): an error
+    # raised there reaches the caller pickled, and must arrive as the same rejection.
+    import pickle
+    manager = PathManager(acceptance_radius=3.0)
+    with pytest.raises(PathRejected) as raised:
+        manager.set_path([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [30.0, 0.0, 0.0]])
+    copy = pickle.loads(pickle.dumps(raised.value))
+    assert type(copy) is PathRejected
+    assert copy.reason == raised.value.reason == 'acceptance_radius_too_large'
+    assert str(copy) == str(raised.value)
+    assert 'segment 0' in str(copy)
