@@ -471,10 +471,14 @@ def strip_crossflow(v: float, r: float, k: float, a: float) -> Tuple[float, floa
         av = abs(v)
         y = -2.0 * k * a * (av * v + a * a * r * r * (1.0 if v >= 0.0 else -1.0) / 3.0)
         return y, -4.0 / 3.0 * k * a * a * a * av * r
-    z1, z2 = v - a * r, v + a * r   # it changes side at x = -v / r, inside the hull
-    f1, f2 = z1 * z1 * abs(z1) / 3.0, z2 * z2 * abs(z2) / 3.0
-    g1, g2 = z1 ** 3 * abs(z1) / 4.0, z2 ** 3 * abs(z2) / 4.0
-    return -k * (f2 - f1) / r, -k * ((g2 - g1) - v * (f2 - f1)) / (r * r)
+    # It changes side at x = -t, t = v / r inside the hull: the station velocity is
+    # r (t + x), and with p = t + a > 0 > m = t - a the integrals are r|r| times
+    # polynomials in p and m (no division by r^2, which underflows for |r| < 1e-154).
+    t = v / r
+    p, m = t + a, t - a
+    cubes = (p * p * p + m * m * m) / 3.0
+    c = -k * r * abs(r)
+    return c * cubes, c * ((p ** 4 + m ** 4) / 4.0 - t * cubes)
 
 
 def strip_crossflow_batch(v: np.ndarray, r: np.ndarray, k: float,
@@ -490,12 +494,12 @@ def strip_crossflow_batch(v: np.ndarray, r: np.ndarray, k: float,
     sign = np.where(v >= 0.0, 1.0, -1.0)
     y_whole = -2.0 * k * a * (av * v + a * a * r * r * sign / 3.0)
     n_whole = -4.0 / 3.0 * k * a * a * a * av * r
-    z1, z2 = v - a * r, v + a * r
-    f1, f2 = z1 * z1 * abs(z1) / 3.0, z2 * z2 * abs(z2) / 3.0
-    g1, g2 = z1 ** 3 * abs(z1) / 4.0, z2 ** 3 * abs(z2) / 4.0
-    r_safe = np.where(whole, 1.0, r)        # the split case has r != 0
-    return (np.where(whole, y_whole, -k * (f2 - f1) / r_safe),
-            np.where(whole, n_whole, -k * ((g2 - g1) - v * (f2 - f1)) / (r_safe * r_safe)))
+    t = v / np.where(whole, 1.0, r)         # the split case has r != 0
+    p, m = t + a, t - a
+    cubes = (p * p * p + m * m * m) / 3.0
+    c = -k * r * abs(r)
+    return (np.where(whole, y_whole, c * cubes),
+            np.where(whole, n_whole, c * ((p ** 4 + m ** 4) / 4.0 - t * cubes)))
 
 
 class VehicleModel:

@@ -340,6 +340,20 @@ def test_strip_crossflow_is_the_integral_over_the_hull():
                                    rtol=1e-9, atol=1e-12)
 
 
+@pytest.mark.parametrize('r', [1e-150, -1e-160, 1e-200, 5e-324])
+@pytest.mark.parametrize('share', [0.0, 0.4, -0.9])
+def test_strip_crossflow_stays_finite_when_the_yaw_rate_is_vanishingly_small(r, share):
+    # The flow changes side inside the hull (|v| < a|r|) however small r is; the forces
+    # are then of order k a^3 r^2 and k a^4 r^2: zero in double precision, not an error.
+    k, a = 77.9, 0.84
+    force, moment = vehicle.strip_crossflow(share * a * r, r, k, a)
+    assert math.isfinite(force) and math.isfinite(moment)
+    assert abs(force) <= 4.0 * k * a ** 3 * r * r + 1e-300
+    assert abs(moment) <= 4.0 * k * a ** 4 * r * r + 1e-300
+    batch = vehicle.strip_crossflow_batch(np.array([share * a * r]), np.array([r]), k, a)
+    assert (batch[0][0], batch[1][0]) == (force, moment)
+
+
 @pytest.mark.parametrize('name', PLANTS)
 @pytest.mark.parametrize('current', [(0.0, 0.0, 0.0), (0.3, -0.2, 0.1)])
 def test_derivative_is_prestero_force_sums_term_by_term(name, current):
