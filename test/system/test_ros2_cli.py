@@ -63,6 +63,21 @@ class Vehicle:
     def value(self, key):
         return self.probe.value(GUIDANCE, key)
 
+    def accepted_paths(self):
+        return int(self.value(diag.GUIDANCE_ACCEPTED_PATHS) or 0)
+
+    def ensure_mission(self):
+        """
+        Give the guidance the README's mission if it follows none.
+
+        Each test sets up what it needs, so it also passes run alone (``-k``) or in
+        another order; in file order the earlier lines have already sent a mission.
+        """
+        if self.value(diag.GUIDANCE_STATE) != 'following':
+            _ok(self.run('ros2', 'run', 'quatlos_ros', 'send_mission'))
+        assert self.probe.wait(lambda: self.value(diag.GUIDANCE_STATE) == 'following',
+                               10.0), self.probe.status
+
     def run(self, *prefix, timeout=30.0):
         """Run the one README command starting with ``prefix``; return its result."""
         return ros2_cli.run(ros2_cli.one_command(COMMANDS, *prefix), self.ws, timeout=timeout)
@@ -102,9 +117,10 @@ def test_readme_ros2_run_lines_start_both_nodes(vehicle):
 
 
 def test_readme_topic_pub_line_gives_the_guidance_its_path(vehicle):
+    before = vehicle.accepted_paths()
     out = _ok(vehicle.run('ros2', 'topic', 'pub'))
     assert 'publishing #1' in out, out
-    assert vehicle.probe.wait(lambda: vehicle.value(diag.GUIDANCE_ACCEPTED_PATHS) == '1',
+    assert vehicle.probe.wait(lambda: vehicle.accepted_paths() == before + 1,
                               10.0), vehicle.probe.status
     assert vehicle.value(diag.GUIDANCE_NUM_SEGMENTS) == '2'
     # Odometry flows, so the guidance answers it.
@@ -113,15 +129,17 @@ def test_readme_topic_pub_line_gives_the_guidance_its_path(vehicle):
 
 
 def test_readme_send_mission_line_reports_the_accepted_mission(vehicle):
+    before = vehicle.accepted_paths()
     out = _ok(vehicle.run('ros2', 'run', 'quatlos_ros', 'send_mission'))
     assert "/guidance accepted mission 'square'" in out, out
     assert '5 waypoints, 4 segments in use' in out, out
-    assert vehicle.probe.wait(lambda: vehicle.value(diag.GUIDANCE_ACCEPTED_PATHS) == '2',
+    assert vehicle.probe.wait(lambda: vehicle.accepted_paths() == before + 1,
                               10.0), vehicle.probe.status
     assert vehicle.value(diag.GUIDANCE_NUM_SEGMENTS) == '4'
 
 
 def test_readme_topic_echo_line_prints_the_desired_attitude(vehicle):
+    vehicle.ensure_mission()        # the guidance answers odometry only with a path
     procs = ProcessSet()
     try:
         echo = ros2_cli.start_listening(
@@ -145,6 +163,7 @@ def test_readme_topic_echo_line_prints_the_desired_attitude(vehicle):
 
 
 def test_readme_param_set_lines_accept_a_good_value_and_refuse_a_bad_one(vehicle):
+    vehicle.ensure_mission()        # the refusal names the path's shortest segment
     good, bad = ros2_cli.commands_starting(COMMANDS, 'ros2', 'param', 'set')
     assert 'Set parameter successful' in _ok(ros2_cli.run(good, vehicle.ws))
     applied = f'parameters updated: {good[4]}={float(good[5])!r}'
