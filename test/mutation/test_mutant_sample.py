@@ -124,6 +124,21 @@ SAMPLE = [
     Mutant('autopilot damps the yaw rate without the reference rate',
            'quatlos_ros/sim', '* au * (r - r_ref)', '* au * r',
            ('test/unit/test_autopilot.py',)),
+    # The vehicle's integration and actuators, the vectorised fleet (issues 10, 13).
+    Mutant('RK4 weights the middle stages 1 instead of 2 (surge)', 'quatlos_ros/sim',
+           'x5 + h6 * (a5 + 2.0 * (b5 + c5) + d5_)', 'x5 + h6 * (a5 + (b5 + c5) + d5_)',
+           ('test/unit/test_vehicle.py',)),
+    Mutant('fins ignore their rate limit', 'quatlos_ros/sim', 'lim = rate * h',
+           'lim = math.inf', ('test/unit/test_vehicle.py',)),
+    Mutant('thrust lag takes the whole-step decay at the mid stages', 'quatlos_ros/sim',
+           'Tm = Tc + e * lag[2]', 'Tm = Tc + e * lag[1]', ('test/unit/test_vehicle.py',)),
+    Mutant('strip cross-flow moment with the wrong sign', 'quatlos_ros/sim',
+           'return c * cubes, c * ((p ** 4 + m ** 4) / 4.0 - t * cubes)',
+           'return c * cubes, -c * ((p ** 4 + m ** 4) / 4.0 - t * cubes)',
+           ('test/unit/test_vehicle.py',)),
+    Mutant('vectorised fleet switches without the acceptance radius', 'quatlos_ros/sim',
+           'hit = following & (along >= self.length[cols] - self.radius[cols])',
+           'hit = following & (along >= self.length[cols])', ('test/unit/test_fleet.py',)),
 ]
 
 
