@@ -5,6 +5,9 @@ How a node process runs: spin, clean exit, exit codes; private nodes of other pr
 signal arrives during the shutdown (:class:`quatlos_ros.ros.signals.StopSignals`). Shared
 by the console scripts ``guidance_node`` and ``simulator_node``.
 
+:func:`executor_choice`, :func:`make_executor`: the executor of a node process
+(:mod:`quatlos_ros.ros.executor`).
+
 :func:`no_publisher_events`: the event callbacks of the nodes' publishers (none: fewer
 entities in the executor's wait set).
 
@@ -13,10 +16,12 @@ loop (the demo, ``send_mission``, test probes): no rclpy signal handler, so the 
 :class:`~quatlos_ros.ros.signals.StopSignals` sees the signals.
 """
 
+import os
 from typing import Callable, List, Optional, Sequence
 
 import rclpy
 from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.executors import Executor
 from rclpy.executors import ExternalShutdownException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -24,9 +29,13 @@ from rclpy.signals import SignalHandlerOptions
 
 from . import parameters
 from . import signals
+from .executor import LeanExecutor
 
 #: Exit code for parameters refused at start.
 EXIT_INVALID_PARAMETERS = 2
+#: The environment variable choosing a node process's executor (:func:`executor_choice`).
+EXECUTOR_VARIABLE = 'QUATLOS_EXECUTOR'
+EXECUTORS = {'lean': LeanExecutor, 'single_threaded': SingleThreadedExecutor}
 
 
 def run_node(make_node: Callable[[], Node], name: str,
@@ -35,8 +44,14 @@ def run_node(make_node: Callable[[], Node], name: str,
     Spin the node ``make_node()`` until shutdown; return the process exit code.
 
     0 after Ctrl-C / SIGTERM, once or repeated (no traceback), 2 when the node refuses its
-    start parameters (:class:`parameters.ParameterError`, logged under ``name``).
+    start parameters (:class:`parameters.ParameterError`, logged under ``name``) or the
+    environment names an unknown executor (:func:`executor_choice`).
     """
+    try:
+        choice = executor_choice()
+    except ValueError as exc:
+        rclpy.logging.get_logger(name).error(f'not starting: {exc}')
+        return EXIT_INVALID_PARAMETERS
     # Under rclpy's handler (installed by init): a signal shuts the context down, and the
     # handler it chains to must not raise into the teardown.
     stop = signals.StopSignals()
@@ -46,7 +61,7 @@ def run_node(make_node: Callable[[], Node], name: str,
     try:
         # The executor first: a signal that arrives as soon as the node publishes then
         # finds a complete process to shut down.
-        executor = SingleThreadedExecutor()
+        executor = make_executor(choice)
         node = make_node()
         executor.add_node(node)
         executor.spin()
@@ -64,6 +79,27 @@ def run_node(make_node: Callable[[], Node], name: str,
         rclpy.try_shutdown()
         stop.release()
     return code
+
+
+def executor_choice() -> str:
+    """
+    Return the executor a node process spins, from the environment: 'lean' by default.
+
+    ``QUATLOS_EXECUTOR=single_threaded`` selects rclpy's ``SingleThreadedExecutor``
+    instead of :class:`~quatlos_ros.ros.executor.LeanExecutor` (the same callbacks, more
+    work per message: for comparison, or should the lean one misbehave). ``ValueError``
+    for any other value.
+    """
+    choice = os.environ.get(EXECUTOR_VARIABLE, 'lean')
+    if choice not in EXECUTORS:
+        raise ValueError(f'{EXECUTOR_VARIABLE} must be one of '
+                         f'{", ".join(map(repr, EXECUTORS))}, got {choice!r}')
+    return choice
+
+
+def make_executor(choice: str = 'lean') -> Executor:
+    """Return a new executor of kind ``choice`` (:func:`executor_choice`) for rclpy's context."""
+    return EXECUTORS[choice]()
 
 
 def no_publisher_events() -> PublisherEventCallbacks:

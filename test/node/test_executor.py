@@ -1,0 +1,230 @@
+"""
+The node processes' executor, :class:`quatlos_ros.ros.executor.LeanExecutor`.
+
+It must run exactly the callbacks rclpy's ``SingleThreadedExecutor`` runs, so every test
+here runs against both (``executor`` is parametrised) and states the behaviour, not the
+implementation: messages reach subscriptions in order and none is lost, timers fire,
+services answer clients (rclpy's own parameter services too), entities created or
+destroyed while spinning are picked up or dropped, coroutine callbacks that await a
+future finish, ``create_task`` runs, guard conditions call back, an exception in a
+callback reaches the caller, and a shutdown of the context or of the executor ends
+``spin``. Real DDS in a private context; every wait is bounded.
+"""
+
+import threading
+import time
+
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+from rcl_interfaces.srv import GetParameters  # noqa: E402, I100 (after the importorskip)
+from rclpy.callback_groups import ReentrantCallbackGroup  # noqa: E402
+from rclpy.executors import ExternalShutdownException  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from std_msgs.msg import Int32  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from quatlos_ros.ros import runtime  # noqa: E402, I100
+from quatlos_ros.ros.executor import LeanExecutor  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+TIMEOUT = 10.0
+
+
+@pytest.fixture(params=[LeanExecutor, SingleThreadedExecutor], ids=['lean', 'rclpy'])
+def setup(request):
+    """Yield (executor, node, second node) in a private context; all torn down after."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    executor = request.param(context=context)
+    nodes = [rclpy.create_node(name, context=context) for name in ('exec_a', 'exec_b')]
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        yield executor, nodes[0], nodes[1]
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def spin_until(executor, predicate, timeout=TIMEOUT):
+    """Spin ``executor`` until ``predicate()``; return whether it held in time."""
+    end = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > end:
+            return False
+        executor.spin_once(timeout_sec=0.05)
+    return True
+
+
+def matched(executor, publisher, count=1):
+    return spin_until(executor, lambda: publisher.get_subscription_count() >= count)
+
+
+def test_every_message_reaches_its_subscription_in_order(setup):
+    executor, a, b = setup
+    got = []
+    b.create_subscription(Int32, 'numbers', lambda m: got.append(m.data), RELIABLE)
+    pub = a.create_publisher(Int32, 'numbers', RELIABLE)
+    assert matched(executor, pub)
+    for i in range(300):
+        pub.publish(Int32(data=i))
+    assert spin_until(executor, lambda: len(got) == 300), len(got)
+    assert got == list(range(300))
+
+
+def test_a_ping_pong_between_two_nodes_runs_every_round(setup):
+    # The lockstep pattern: each answer triggers the next message.
+    executor, a, b = setup
+    pong = b.create_publisher(Int32, 'pong', RELIABLE)
+    b.create_subscription(Int32, 'ping', lambda m: pong.publish(Int32(data=m.data)),
+                          RELIABLE)
+    ping = a.create_publisher(Int32, 'ping', RELIABLE)
+    rounds = []
+
+    def on_pong(msg):
+        rounds.append(msg.data)
+        if msg.data < 200:
+            ping.publish(Int32(data=msg.data + 1))
+    a.create_subscription(Int32, 'pong', on_pong, RELIABLE)
+    assert matched(executor, ping) and matched(executor, pong)
+    ping.publish(Int32(data=0))
+    assert spin_until(executor, lambda: len(rounds) == 201), len(rounds)
+    assert rounds == list(range(201))
+
+
+def test_a_timer_fires_at_its_period(setup):
+    executor, a, _ = setup
+    calls = []
+    a.create_timer(0.02, lambda: calls.append(time.monotonic()))
+    assert spin_until(executor, lambda: len(calls) >= 10)
+    gaps = [t1 - t0 for t0, t1 in zip(calls, calls[1:])]
+    assert min(gaps) > 0.01, gaps
+
+
+def test_a_service_answers_a_client_and_rclpys_parameter_services_answer(setup):
+    executor, a, b = setup
+    b.create_service(Trigger, 'poke', lambda req, res: setattr(res, 'message', 'poked')
+                     or setattr(res, 'success', True) or res)
+    client = a.create_client(Trigger, 'poke')
+    assert spin_until(executor, client.service_is_ready)
+    future = client.call_async(Trigger.Request())
+    executor.spin_until_future_complete(future, timeout_sec=TIMEOUT)
+    assert future.done() and future.result().success and future.result().message == 'poked'
+    b.declare_parameter('gain', 2.5)
+    params = a.create_client(GetParameters, '/exec_b/get_parameters')
+    assert spin_until(executor, params.service_is_ready)
+    future = params.call_async(GetParameters.Request(names=['gain']))
+    executor.spin_until_future_complete(future, timeout_sec=TIMEOUT)
+    assert future.result().values[0].double_value == 2.5
+
+
+def test_a_subscription_created_while_spinning_is_served(setup):
+    executor, a, b = setup
+    pub = a.create_publisher(Int32, 'late', RELIABLE)
+    for _ in range(5):
+        executor.spin_once(timeout_sec=0.01)       # the entities are collected already
+    got = []
+    b.create_subscription(Int32, 'late', lambda m: got.append(m.data), RELIABLE)
+    assert matched(executor, pub)
+    pub.publish(Int32(data=7))
+    assert spin_until(executor, lambda: got == [7]), got
+
+
+def test_a_destroyed_subscription_is_no_longer_called_and_is_destroyed(setup):
+    executor, a, b = setup
+    got = []
+    sub = b.create_subscription(Int32, 'gone', lambda m: got.append(m.data), RELIABLE)
+    pub = a.create_publisher(Int32, 'gone', RELIABLE)
+    assert matched(executor, pub)
+    pub.publish(Int32(data=1))
+    assert spin_until(executor, lambda: got == [1])
+    assert b.destroy_subscription(sub)
+    # The destruction completes once the executor lets go of the handle: the publisher
+    # sees no subscriber any more, and a message published now reaches nobody.
+    assert spin_until(executor, lambda: pub.get_subscription_count() == 0)
+    pub.publish(Int32(data=2))
+    for _ in range(20):
+        executor.spin_once(timeout_sec=0.01)
+    assert got == [1]
+
+
+def test_a_coroutine_callback_awaiting_a_service_finishes(setup):
+    executor, a, b = setup
+    b.create_service(Trigger, 'inner', lambda req, res: setattr(res, 'success', True) or res)
+    # rclpy's pattern: the callback awaits a client of a reentrant group (in one mutually
+    # exclusive group, rclpy's executor would never take the response).
+    group = ReentrantCallbackGroup()
+    client = a.create_client(Trigger, 'inner', callback_group=group)
+    results = []
+
+    async def on_msg(msg):
+        response = await client.call_async(Trigger.Request())
+        results.append((msg.data, response.success))
+    a.create_subscription(Int32, 'go', on_msg, RELIABLE, callback_group=group)
+    pub = b.create_publisher(Int32, 'go', RELIABLE)
+    assert spin_until(executor, client.service_is_ready) and matched(executor, pub)
+    pub.publish(Int32(data=3))
+    assert spin_until(executor, lambda: results == [(3, True)]), results
+
+
+def test_create_task_and_a_guard_condition_call_back(setup):
+    executor, a, _ = setup
+    calls = []
+    guard = a.create_guard_condition(lambda: calls.append('guard'))
+    task = executor.create_task(lambda: calls.append('task') or 42)
+    assert spin_until(executor, task.done)
+    assert task.result() == 42
+    guard.trigger()
+    assert spin_until(executor, lambda: 'guard' in calls), calls
+
+
+def test_an_exception_in_a_callback_reaches_the_spinner(setup):
+    executor, a, _ = setup
+
+    def fail():
+        raise RuntimeError('boom')
+    a.create_timer(0.01, fail)
+    with pytest.raises(RuntimeError, match='boom'):
+        spin_until(executor, lambda: False, timeout=5.0)
+
+
+@pytest.mark.parametrize('stop', ['context', 'executor'])
+def test_spin_ends_when_the_context_or_the_executor_shuts_down(setup, stop):
+    executor, a, _ = setup
+    a.create_timer(0.5, lambda: None)
+    outcome = []
+
+    def spin():
+        try:
+            executor.spin()
+            outcome.append('returned')
+        except ExternalShutdownException:
+            outcome.append('external shutdown')
+    thread = threading.Thread(target=spin, daemon=True)
+    thread.start()
+    time.sleep(0.3)
+    if stop == 'context':
+        rclpy.try_shutdown(context=executor.context)
+    else:
+        executor.shutdown(timeout_sec=1.0)
+    thread.join(TIMEOUT)
+    assert not thread.is_alive()
+    assert outcome and outcome[0] in ('returned', 'external shutdown'), outcome
+
+
+def test_the_environment_chooses_the_node_processes_executor(monkeypatch):
+    monkeypatch.delenv(runtime.EXECUTOR_VARIABLE, raising=False)
+    assert runtime.executor_choice() == 'lean'
+    monkeypatch.setenv(runtime.EXECUTOR_VARIABLE, 'single_threaded')
+    assert runtime.executor_choice() == 'single_threaded'
+    monkeypatch.setenv(runtime.EXECUTOR_VARIABLE, 'events')
+    with pytest.raises(ValueError, match="'lean', 'single_threaded'"):
+        runtime.executor_choice()
+    assert runtime.EXECUTORS['lean'] is LeanExecutor
