@@ -10,7 +10,10 @@ the same stamp back, the next cycle on its arrival.
   (use_sim_time), the demo's set-up, following a long lawnmower path;
 - ``bare_with_clock``: ``pinger_node.py`` (the simulator's exchange, no simulation) and
   ``echo_node.py --clock`` (the guidance's subscriptions and publisher, no guidance);
-- the same two without ``/clock``.
+- the same two without ``/clock``;
+- ``nodes_rclpy_executor_with_clock``: the nodes spinning rclpy's
+  ``SingleThreadedExecutor`` (``QUATLOS_EXECUTOR=single_threaded``, what the bare pair
+  spins) instead of their own ``LeanExecutor``: what the executor changes.
 
 Cycles per second from the odometry stamps (0.1 s of simulation time per cycle) sampled
 by a light observer over a window after a warm-up; the figure is nodes / bare per round
@@ -36,12 +39,15 @@ NAME = 'lockstep'
 NS = '/bench_lockstep'
 #: Simulation time per cycle at the simulator's default odom_rate (10 Hz), s.
 SIM_STEP_PER_CYCLE = 0.1
-#: (pair, with /clock) per set-up; the first two are the figure of issue 13, item 1.
-SETUPS: Dict[str, Tuple[str, bool]] = {
-    'nodes_with_clock': ('nodes', True),
-    'bare_with_clock': ('bare', True),
-    'nodes_without_clock': ('nodes', False),
-    'bare_without_clock': ('bare', False),
+#: (pair, with /clock, the nodes' executor) per set-up; the first two are the figure of
+#: issue 13, item 1. The last runs the nodes on rclpy's SingleThreadedExecutor (what the
+#: bare pair spins), the nodes' executor before the lean one (quatlos_ros.ros.executor).
+SETUPS: Dict[str, Tuple[str, bool, str]] = {
+    'nodes_with_clock': ('nodes', True, 'lean'),
+    'bare_with_clock': ('bare', True, ''),
+    'nodes_without_clock': ('nodes', False, 'lean'),
+    'bare_without_clock': ('bare', False, ''),
+    'nodes_rclpy_executor_with_clock': ('nodes', True, 'single_threaded'),
 }
 #: A path long enough that the measured window lies inside the mission (about 1,580 m).
 PATH_WAYPOINTS = 80
@@ -70,7 +76,7 @@ class Pair:
     def __init__(self, setup: str, domain: int, source: bool) -> None:
         """Start the two processes and the observer; nothing runs until :meth:`start`."""
         self.setup = setup
-        self.kind, clock = SETUPS[setup]
+        self.kind, clock, self.executor = SETUPS[setup]
         self.procs: Dict[str, subprocess.Popen] = {}
         self.sampler: Optional[harness.OdometrySampler] = None
         self._client = None
@@ -82,11 +88,12 @@ class Pair:
 
     def _spawn(self, clock: bool, domain: int, source: bool) -> None:
         if self.kind == 'nodes':
+            env = {'QUATLOS_EXECUTOR': self.executor}
             self.procs['guidance'] = harness.spawn_node(
-                'guidance_node', NS, {'use_sim_time': clock}, source, domain)
+                'guidance_node', NS, {'use_sim_time': clock}, source, domain, env)
             self.procs['simulator'] = harness.spawn_node(
                 'simulator_node', NS, {'lockstep': True, 'publish_clock': clock}, source,
-                domain)
+                domain, env)
         else:
             self.procs['guidance'] = harness.spawn_script(
                 'echo_node.py', NS, ['--clock'] if clock else [], domain)
@@ -311,6 +318,8 @@ def run(quick: bool = False, results_dir: Optional[str] = None, source: bool = F
     ratio = _paired(runs, 'nodes_with_clock', 'bare_with_clock')
     ratio_no_clock = (_paired(runs, 'nodes_without_clock', 'bare_without_clock')
                       if 'bare_without_clock' in runs else None)
+    ratio_rclpy = (_paired(runs, 'nodes_rclpy_executor_with_clock', 'bare_with_clock')
+                   if 'nodes_rclpy_executor_with_clock' in runs else None)
     rate = {name: _median_of(r, 'cycles_per_s') for name, r in runs.items()}
     cpu = {name: _cpu_table(r) for name, r in runs.items()}
     rtf = _median_of(runs['nodes_with_clock'], 'real_time_factor')
@@ -340,6 +349,18 @@ def run(quick: bool = False, results_dir: Optional[str] = None, source: bool = F
         'cpu_per_cycle_over_bare', 'lockstep: CPU per cycle, both processes, /clock',
         pair_cpu['nodes_with_clock'], 'µs', pair_cpu['bare_with_clock'],
         'bare rclpy ping-pong pair'))
+    if ratio_rclpy:
+        rclpy_cpu = (cpu['nodes_rclpy_executor_with_clock']['simulator']['total']
+                     + cpu['nodes_rclpy_executor_with_clock']['guidance']['total'])
+        figures.append(common.figure(
+            'cycles_per_s_rclpy_executor_over_bare',
+            "lockstep: nodes on rclpy's SingleThreadedExecutor cycles/s, /clock",
+            rate['nodes_rclpy_executor_with_clock'], 'cycles/s', rate['bare_with_clock'],
+            'bare rclpy ping-pong pair', ratio_rclpy['median']))
+        figures.append(common.figure(
+            'cpu_per_cycle_rclpy_executor_over_bare',
+            "lockstep: CPU per cycle, nodes on rclpy's SingleThreadedExecutor, /clock",
+            rclpy_cpu, 'µs', pair_cpu['bare_with_clock'], 'bare rclpy ping-pong pair'))
     if ratio_no_clock:
         figures.append(common.figure(
             'cycles_per_s_over_bare_without_clock', 'lockstep: nodes cycles/s without /clock',
@@ -362,6 +383,7 @@ def run(quick: bool = False, results_dir: Optional[str] = None, source: bool = F
         'cycles_per_s': rate,
         'ratio_nodes_over_bare': ratio,
         'ratio_nodes_over_bare_without_clock': ratio_no_clock,
+        'ratio_nodes_rclpy_executor_over_bare': ratio_rclpy,
         'real_time_factor': rtf,
         'cpu_us_per_cycle': cpu,
         'in_process_us': costs,
@@ -386,7 +408,9 @@ def _print(result: Dict[str, Any]) -> None:
         values = ', '.join(f'{r["cycles_per_s"]:.0f}' for r in runs if r['cycles_per_s'])
         rows.append((name, rate[name], f'runs: {values}', 'cycles/s'))
     for key, label in (('ratio_nodes_over_bare', 'nodes / bare, with /clock'),
-                       ('ratio_nodes_over_bare_without_clock', 'nodes / bare, no /clock')):
+                       ('ratio_nodes_over_bare_without_clock', 'nodes / bare, no /clock'),
+                       ('ratio_nodes_rclpy_executor_over_bare',
+                        "nodes on rclpy's executor / bare, /clock")):
         r = result[key]
         if r:
             rows.append((label, r['median'], f'{r["min"]:.3g}–{r["max"]:.3g}',

@@ -39,8 +39,10 @@ def _log_file(prefix: str) -> Any:
 
 
 def _start(argv: List[str], name: str, cwd: Optional[str] = None,
-           domain: Optional[int] = None) -> subprocess.Popen:
+           domain: Optional[int] = None,
+           extra_env: Optional[Dict[str, str]] = None) -> subprocess.Popen:
     env = dict(common.loopback_env())
+    env.update(extra_env or {})
     if domain is not None:
         env['ROS_DOMAIN_ID'] = str(domain)
     env['PYTHONPATH'] = os.pathsep.join(
@@ -88,10 +90,11 @@ def ros_args(namespace: str, params: Optional[Dict[str, Any]] = None) -> List[st
 
 
 def spawn_node(name: str, namespace: str, params: Optional[Dict[str, Any]] = None,
-               source: bool = False, domain: Optional[int] = None) -> subprocess.Popen:
+               source: bool = False, domain: Optional[int] = None,
+               extra_env: Optional[Dict[str, str]] = None) -> subprocess.Popen:
     """Start package executable ``name`` in ``namespace`` (cwd = the repository)."""
     return _start(node_command(name, source) + ros_args(namespace, params), name,
-                  cwd=common.REPO_DIR, domain=domain)
+                  cwd=common.REPO_DIR, domain=domain, extra_env=extra_env)
 
 
 def spawn_guidance(namespace: str, params: Optional[Dict[str, Any]] = None,
