@@ -165,16 +165,22 @@ def stream(m: harness.Measurer, name: str, count: int, window: int = 8,
             'rss_bytes_at': rss}
 
 
+#: Missed send slots the rate sender makes up for at once (below names.QOS_ODOM's depth
+#: of 10): a loaded 2-core machine wakes a sleeping sender milliseconds late.
+CATCH_UP = 8
+
+
 def rate_run(m: harness.Measurer, name: str, rate: float, duration: float,
              grace: float = 0.5) -> Dict[str, Any]:
     """
     Send odometry at a steady ``rate`` Hz for ``duration`` s; count the answers.
 
     The sender sleeps until each send time and takes the answers straight from the
-    subscription between sends (little CPU of the two cores). When it falls more than two
-    periods behind (the OS did not wake it in time) it skips the missed slots instead of
-    sending a catch-up burst: this measures a steady rate, not burst tolerance. Its
-    achieved rate is reported; the measurer's collector is off during the run.
+    subscription between sends (little CPU of the two cores). When the OS wakes it late it
+    catches up, sending the missed slots back to back, up to ``CATCH_UP`` of them (fewer
+    than the odometry queue's depth, so a node that keeps up on average drops nothing);
+    later than that it skips the missed slots (a slip). Its achieved rate is reported; the
+    measurer's collector is off during the run.
     """
     period = int(1e9 / rate)
     n = max(1, int(rate * duration))
@@ -189,7 +195,7 @@ def rate_run(m: harness.Measurer, name: str, rate: float, duration: float,
         for _ in range(n):
             m.drain(name)
             now = clock()
-            if now - t_next > 2 * period:
+            if now - t_next > CATCH_UP * period:
                 slips += 1
                 t_next = now
             elif t_next > now:
