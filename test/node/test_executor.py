@@ -102,10 +102,12 @@ def test_a_ping_pong_between_two_nodes_runs_every_round(setup):
 def test_a_timer_fires_at_its_period(setup):
     executor, a, _ = setup
     calls = []
+    start = time.monotonic()
     a.create_timer(0.02, lambda: calls.append(time.monotonic()))
     assert spin_until(executor, lambda: len(calls) >= 10)
-    gaps = [t1 - t0 for t0, t1 in zip(calls, calls[1:])]
-    assert min(gaps) > 0.01, gaps
+    # Never more often than its period allows (a late call may be followed by an early
+    # one: rcl keeps the schedule, so count, do not take gaps).
+    assert len(calls) <= (calls[-1] - start) / 0.02 + 1, (len(calls), calls[-1] - start)
 
 
 def test_a_service_answers_a_client_and_rclpys_parameter_services_answer(setup):
