@@ -115,6 +115,13 @@ def test_batch_shape_errors_name_the_argument(argument):
     assert str(error.value) == f'{argument} must have shape (3,) or (N, 3), got (4, 2)'
 
 
+def test_batch_attitude_shape_errors_name_the_argument():
+    with pytest.raises(ValueError) as error:
+        los.coupled_batch(np.zeros((4, 3)), (0.0, 0.0, 0.0), (10.0, 0.0, 0.0), 8.0, 8.0,
+                          np.ones((4, 3)), np.ones((4, 3)))
+    assert str(error.value) == 'attitudes must have shape (4,) or (N, 4), got (4, 3)'
+
+
 def test_a_degenerate_segment_in_a_batch_is_an_error():
     with pytest.raises(ValueError) as error:
         los.coupled_batch(np.zeros((2, 3)), [[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]],
@@ -134,3 +141,14 @@ def test_euler_laws_name_the_bad_lookahead(law):
         euler = getattr(los, f'euler_{law}')
         with pytest.raises(ValueError, match=r'^lookahead must be a finite distance'):
             euler(p, a, b, 0.0)
+
+
+def test_the_batch_laws_name_a_bad_shared_lookahead():
+    p, a, b = np.ones((2, 3)), (0.0, 0.0, 0.0), (10.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match=r'^lookahead_h must be a finite distance'):
+        los.coupled_batch(p, a, b, 0.0, 5.0)
+    with pytest.raises(ValueError, match=r'^lookahead_v must be a finite distance'):
+        los.coupled_batch(p, a, b, 5.0, -1.0)
+    for law in (los.horizontal_batch, los.vertical_batch):
+        with pytest.raises(ValueError, match=r'^lookahead must be a finite distance'):
+            law(p, a, b, math.inf)

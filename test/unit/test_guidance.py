@@ -403,3 +403,35 @@ def test_stop_after_a_vertical_last_segment_holds_the_current_heading_or_north()
     assert quat.to_yaw_pitch(out.quaternion) == pytest.approx((1.2, 0.0), abs=1e-12)
     north = g.step((20.0, 0.0, 31.0)).quaternion
     assert north == pytest.approx((1.0, 0.0, 0.0, 0.0), abs=1e-15)
+
+
+SLOPE = [[0.0, 0.0, 0.0], [40.0, 30.0, 10.0], [40.0, 80.0, 10.0]]
+
+
+def test_the_along_track_error_is_the_laws_on_lines_and_the_turns_on_fillets():
+    # sloped 3-D segments: the law's x_e (in the rotated frame) and the manager's
+    # projection are computed differently; the output takes each where it is defined
+    g = Guidance(GuidanceConfig(turn_radius=12.0))
+    g.set_path(SLOPE, (0.0, 0.0, 0.0))
+    turned = straight = 0
+    for k in range(70):
+        p = (min(1.0 * k, 40.0) + 0.3, 0.75 * k + 0.4, min(0.25 * k, 10.0) + 0.2)
+        out = g.step(p)
+        if out.turning:
+            turned += 1
+            assert out.along_track_error == g.progress.along_track_error
+        else:
+            straight += 1
+            law = los.coupled(p, out.track_from, out.track_to, out.lookahead_horizontal,
+                              out.lookahead_vertical)
+            assert out.along_track_error == law.along_track_error
+    assert turned and straight
+
+
+def test_the_flown_path_is_the_path_managers_with_points_a_metre_apart_by_default():
+    corner = [[0.0, 0.0, 0.0], [50.0, 0.0, 0.0], [50.0, 50.0, 0.0]]
+    g = Guidance(GuidanceConfig(turn_radius=10.0))
+    g.set_path(corner, (0.0, 0.0, 0.0))
+    manager = path_module.PathManager(3.0, turn_radius=10.0)
+    manager.set_path(corner)
+    np.testing.assert_array_equal(g.flown_path(), manager.flown_path(1.0))

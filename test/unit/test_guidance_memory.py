@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from quatlos_ros.guidance import Guidance, GuidanceConfig, los, quaternion as quat
+from quatlos_ros.guidance.command_filter import CommandFilter
 from quatlos_ros.guidance.estimators import DriftEstimate
 from quatlos_ros.guidance.lookahead import time_varying_lookahead
 
@@ -200,3 +201,38 @@ def test_a_minimum_above_the_lookahead_is_fine_while_the_lookahead_is_constant()
 def test_field_names_lists_every_setting_in_order():
     """guidance_node builds its config from field_names(): every setting is a parameter."""
     assert GuidanceConfig.field_names() == tuple(f.name for f in fields(GuidanceConfig))
+
+
+@pytest.mark.parametrize('law', ['ilos', 'alos'])
+@pytest.mark.parametrize('mode', ['horizontal', 'vertical'])
+def test_the_estimators_integrate_only_the_plane_the_mode_steers(mode, law):
+    # off the line in both planes: the plane the mode ignores keeps its estimates at zero
+    g = _guidance(replace(ALOS if law == 'alos' else ILOS, mode=mode))
+    for k in range(6):
+        out = g.step(OFF, stamp=0.5 * k)
+    e = out.drift_estimate
+    horizontal, vertical = (e.y_int, e.beta_hat), (e.z_int, e.alpha_hat)
+    steered, ignored = ((horizontal, vertical) if mode == 'horizontal' else
+                        (vertical, horizontal))
+    assert any(value != 0.0 for value in steered)
+    assert ignored == (0.0, 0.0)
+
+
+def test_the_first_stamp_integrates_nothing_also_after_steps_without_stamps():
+    g = _guidance(ILOS)
+    g.step(OFF)                                  # no stamp: nothing to integrate over
+    out = g.step(OFF, stamp=100.0)               # the first stamp: no step yet
+    assert (out.drift_estimate.y_int, out.drift_estimate.z_int) == (0.0, 0.0)
+    assert g.step(OFF, stamp=100.5).drift_estimate.y_int != 0.0
+
+
+def test_a_new_command_filter_bandwidth_takes_effect_on_the_running_filter():
+    g = _guidance(GuidanceConfig(command_filter_bandwidth=1.0))
+    reference = CommandFilter(1.0)
+    for k in range(8):
+        if k == 4:
+            g.configure(GuidanceConfig(command_filter_bandwidth=0.25))
+            reference.bandwidth = 0.25
+        out = g.step((2.0 * k, 8.0 - k, 11.0), stamp=0.5 * k)
+        expected = reference.step(out.law_quaternion, 0.0 if k == 0 else 0.5)
+        assert out.quaternion == pytest.approx(expected, abs=1e-15)

@@ -180,13 +180,19 @@ def test_compensations_switch_at_exactly_the_scalar_laws_minimum_speed(min_speed
         _assert_rows_equal(out, commands, positions, wp_from)
 
 
+# Both kinds of speed in one call, then only tiny, only huge or both beside a row at rest
+# (no angle from it): every row is normalised, or not, on its own.
+@pytest.mark.parametrize('scales', [(1e-150, 1e-120, 1e-100, 1e100, 1e130, 1e150),
+                                    (1e-150, 1e-120, 0.0, 1.0), (1e130, 1e150, 0.0, 1.0),
+                                    (1e-150, 1e150, 0.0, 1.0)],
+                         ids=['both', 'tiny-at-rest', 'huge-at-rest', 'both-at-rest'])
 @pytest.mark.parametrize('law', list(LAWS))
-def test_tiny_and_huge_speeds_equal_the_scalar_law(law):
+def test_tiny_and_huge_speeds_equal_the_scalar_law(law, scales):
     batch_law, scalar_law, _ = LAWS[law]
-    n = 12
+    n = 2 * len(scales)
     positions, _, _, _, attitudes = _inputs(n, 23)
     wp_from, wp_to = np.array([10.0, 5.0, 5.0]), np.array([-60.0, 30.0, 25.0])
-    scale = np.array([1e-150, 1e-120, 1e-100, 1e100, 1e130, 1e150] * 2)[:, None]
+    scale = np.array(scales * 2)[:, None]
     velocities = scale * np.random.default_rng(24).normal(0.0, 1.0, (n, 3))
     out = batch_law(positions, wp_from, wp_to, velocities, attitudes, min_speed=0.0)
     commands = _scalar_rows(lambda *row: scalar_law(*row, min_speed=0.0), n, positions,
@@ -253,3 +259,61 @@ def test_coupled_batch_refuses_a_per_row_lookahead_that_is_no_distance(bad):
     with pytest.raises(ValueError, match='lookahead_v must be finite distances > 0 m, one '
                                          'per row'):
         batch.coupled_batch(p, p, b, 5.0, bad)
+
+
+@pytest.mark.parametrize('law', list(LAWS))
+def test_a_shared_vertical_segment_takes_the_shared_attitudes_heading(law):
+    # one vertical segment and one attitude for every row: the heading is the vehicle's
+    batch_law, scalar_law, _ = LAWS[law]
+    positions, _, _, velocities, _ = _inputs(5, 37)
+    wp_from, wp_to = np.array([3.0, -4.0, 0.0]), np.array([3.0, -4.0, 40.0])
+    attitude = np.array(quat.from_yaw_pitch(2.0, -0.4))
+    for vel in (None, velocities):
+        out = batch_law(positions, wp_from, wp_to, vel, attitude)
+        commands = _scalar_rows(scalar_law, 5, positions, wp_from, wp_to, vel, attitude)
+        _assert_rows_equal(out, commands, positions, wp_from)
+
+
+@pytest.mark.parametrize('argument', ['wp_from', 'wp_to', 'velocities', 'attitudes'])
+def test_one_row_of_an_input_is_shared_by_every_position_and_other_counts_are_refused(
+        argument):
+    positions, wp_from, wp_to, velocities, attitudes = _inputs(4, 35)
+    shared = {'wp_from': wp_from[0], 'wp_to': wp_to[0], 'velocities': velocities[0],
+              'attitudes': attitudes[0]}
+
+    def law(a):
+        return batch.coupled_batch(positions, a['wp_from'], a['wp_to'], 7.0, 5.0,
+                                   a['velocities'], a['attitudes'])
+    expected = law(shared)
+    got = law({**shared, argument: shared[argument][None, :]})          # (1, k): one row
+    for g, e in zip(got, expected):
+        np.testing.assert_array_equal(g, e)
+    with pytest.raises(ValueError) as error:                            # 2 rows for 4
+        law({**shared, argument: np.repeat(shared[argument][None, :], 2, axis=0)})
+    assert str(error.value) == f'{argument} has 2 rows, positions 4'
+
+
+def test_coupled_batch_takes_per_row_lookaheads_below_a_metre():
+    positions, wp_from, wp_to, velocities, attitudes = _inputs(5, 33)
+    d_h, d_v = np.array([0.5, 0.01, 1e-3, 0.9, 2.0]), np.array([0.2, 0.75, 3.0, 1e-2, 0.5])
+    out = batch.coupled_batch(positions, wp_from, wp_to, d_h, d_v, velocities, attitudes)
+    commands = [los.coupled(positions[i], wp_from[i], wp_to[i], d_h[i], d_v[i],
+                            velocities[i], attitudes[i]) for i in range(5)]
+    _assert_rows_equal(out, commands, positions, wp_from)
+
+
+@pytest.mark.parametrize('rows', [1, 3])
+def test_coupled_batch_refuses_per_row_lookaheads_for_another_number_of_rows(rows):
+    p = np.zeros((2, 3))
+    b = np.array([[10.0, 0.0, 0.0], [0.0, 10.0, 0.0]])
+    with pytest.raises(ValueError) as error:
+        batch.coupled_batch(p, p, b, [5.0] * rows, 5.0)
+    assert str(error.value) == f'a per-row argument has {rows} rows, positions 2'
+
+
+def test_coupled_batch_refuses_per_row_lookaheads_that_are_no_numbers():
+    p = np.zeros((2, 3))
+    b = np.array([[10.0, 0.0, 0.0], [0.0, 10.0, 0.0]])
+    with pytest.raises(ValueError, match=r'^lookahead_h must be finite distances > 0 m, one '
+                                         r'per row, got \[5\.0, None\]$'):
+        batch.coupled_batch(p, p, b, [5.0, None], 5.0)

@@ -908,12 +908,24 @@ def test_start_at_is_the_path_given_again_with_the_position(turn_radius, planar,
 
 def test_start_at_refuses_an_idle_manager_and_a_non_finite_position():
     manager = PathManager(3.0)
-    with pytest.raises(RuntimeError):
+    with pytest.raises(RuntimeError, match=r'^no path: call set_path first$'):
         manager.start_at((0.0, 0.0, 0.0))
     manager.set_path([[0.0, 0.0, 0.0], [100.0, 0.0, 0.0], [100.0, 100.0, 0.0]])
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=r'^vehicle position must be finite, got '):
         manager.start_at((math.nan, 0.0, 0.0))
+    with pytest.raises(ValueError, match=r'^vehicle position must be 3 numbers '):
+        manager.start_at((0.0, 0.0))
     assert manager.segment == 0 and manager.state is PathState.FOLLOWING
+
+
+def test_the_flown_path_draws_fillets_by_points_a_metre_apart_by_default():
+    corner = [[0.0, 0.0, 0.0], [50.0, 0.0, 0.0], [50.0, 50.0, 0.0]]
+    manager = PathManager(3.0, turn_radius=10.0)
+    manager.set_path(corner)
+    path = manager.flown_path()
+    np.testing.assert_array_equal(path, manager.flown_path(1.0))
+    arc = np.linalg.norm(np.diff(path, axis=0), axis=1)[1:-1]   # the quarter turn's chords
+    assert arc.max() <= 1.0 and len(arc) == math.ceil(0.5 * math.pi * 10.0)
 
 
 def test_the_segment_table_holds_each_segment_and_is_a_copy():
