@@ -3,15 +3,16 @@
 from dataclasses import replace
 import math
 import time
+import warnings
 
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 import numpy as np
 import pytest
 
-from quatlos_ros.guidance import GuidanceConfig
+from quatlos_ros.guidance import GuidanceConfig, quaternion
 from quatlos_ros.sim import MissionSpec, run_missions, RunSettings, vehicle, VehicleSetup
-from quatlos_ros.sim.autopilot import AutopilotGains
-from quatlos_ros.sim.fleet import run_fleet, vectorised_guidance
+from quatlos_ros.sim.autopilot import Autopilot, AutopilotGains
+from quatlos_ros.sim.fleet import _Fleet, run_fleet, vectorised_guidance
 
 L_PATH = [[0.0, 0.0, 0.0], [30.0, 0.0, 4.0], [30.0, 25.0, 4.0]]
 WEST = [[0.0, 0.0, 0.0], [-40.0, 1.0, 2.0]]          # heading about pi: the yaw wraps
@@ -275,3 +276,233 @@ def test_the_strip_cross_flow_over_arrays_is_the_scalar_integral(v, r):
         expected = vehicle.strip_crossflow(vi, r, k, a)
         assert force[i] == pytest.approx(expected[0], rel=1e-12, abs=1e-12)
         assert moment[i] == pytest.approx(expected[1], rel=1e-12, abs=1e-12)
+
+
+# ---------------------------------------------------------------------------------------
+# The vectorised path manager's bookkeeping and the law settings, against serial
+
+
+def _start(x, y, z, psi=0.0, u=1.5) -> VehicleSetup:
+    return VehicleSetup(initial_state=(x, y, z, 0.0, psi, u, 0.0, 0.0, 0.0, 0.0))
+
+
+def _same_as_serial(specs, vectorised=True):
+    """Assert the fleet flies ``specs`` as the serial runner; return the serial results."""
+    assert all(vectorised_guidance(spec) is vectorised for spec in specs)
+    serial = run_missions(specs)
+    for result, expected in zip(run_missions(specs, backend='vectorized'), serial):
+        _assert_same(result, expected)
+    return serial
+
+
+def test_a_start_beside_a_later_leg_of_a_folded_path_follows_that_leg_as_serial():
+    # the nearest segment is the third; on the first the vehicle is far from its end
+    folded = [[0.0, 0.0, 2.0], [40.0, 0.0, 2.0], [40.0, 20.0, 2.0], [0.0, 20.0, 2.0]]
+    serial = _same_as_serial([_mission(folded, 4.0, setup=_start(30.0, 18.0, 2.0, math.pi))])
+    assert serial[0].active_segment[0] == 2
+
+
+def test_a_vehicle_exactly_on_the_switching_boundary_switches_at_once_as_serial():
+    # x_e = l - R exactly (30 - 3 m) at the first update, on the line and off it in 3-D
+    level = [[0.0, 0.0, 2.0], [30.0, 0.0, 2.0], [30.0, 20.0, 2.0]]
+    serial = _same_as_serial([_mission(level, 2.0, setup=_start(27.0, 0.0, 2.0)),
+                              _mission(level, 2.0, setup=_start(27.0, 0.5, 3.0))])
+    assert [r.active_segment[0] for r in serial] == [1, 1]
+
+
+def test_a_vehicle_swept_back_behind_its_last_waypoint_stays_complete_as_serial():
+    # a head current stronger than the vehicle: complete at the first update, then carried
+    # back up the last segment, behind x_e = l - R; the path stays complete (0 to go)
+    short = [[0.0, 0.0, 2.0], [10.0, 0.0, 2.0]]
+    setup = VehicleSetup(initial_state=(7.2, 0.0, 2.0, 0.0, 0.0, 0.3, 0, 0, 0, 0),
+                         current_ned=(-2.0, 0.0, 0.0))
+    serial = _same_as_serial([_mission(short, 8.0, _g(end_behavior='extrapolate'), setup,
+                                       surge_speed=0.3, stop_on_complete=False)])
+    assert serial[0].completion_time == 0.0
+    assert serial[0].along_track_error[-1] < 10.0 - 3.0
+    assert np.all(serial[0].distance_to_go == 0.0)
+
+
+def test_the_distance_to_go_after_a_switch_counts_later_legs_in_3d_as_serial():
+    # after the first switch the remaining leg climbs: its 3-D length, not the horizontal
+    path = [[0.0, 0.0, 2.0], [20.0, 0.0, 2.0], [20.0, 20.0, 2.0], [40.0, 20.0, 12.0]]
+    serial = _same_as_serial([_mission(path, 12.0)])
+    assert 1 in serial[0].active_segment
+
+
+def test_a_small_acceptance_radius_counts_the_distance_to_go_to_the_end_as_serial():
+    # R = 0.4 m: the vehicle comes within a metre of a segment's end before switching
+    short = [[0.0, 0.0, 2.0], [6.0, 0.0, 2.0], [6.0, 6.0, 2.0]]
+    serial = _same_as_serial([_mission(short, 20.0, _g(acceptance_radius=0.4),
+                                       _start(0.0, 0.0, 2.0))])
+    first = serial[0].active_segment == 0
+    assert serial[0].completed
+    assert np.any(serial[0].along_track_error[first] > 6.0 - 1.0)
+
+
+def test_the_law_settings_of_each_vehicle_hold_in_one_fleet_as_serial():
+    # a speed floor above the speed (no sideslip or angle of attack taken), no angle of
+    # attack compensation, the defaults: three law groups of one fleet, in a current
+    setup = VehicleSetup(current_ned=(0.1, 0.3, 0.1))
+    serial = _same_as_serial([_mission(L_PATH, 8.0, _g(min_speed=3.0), setup),
+                              _mission(L_PATH, 8.0, _g(compensate_angle_of_attack=False),
+                                       setup),
+                              _mission(L_PATH, 8.0, setup=setup)])
+    assert not np.allclose(serial[0].desired_attitude, serial[2].desired_attitude)
+    assert not np.allclose(serial[1].desired_attitude, serial[2].desired_attitude)
+
+
+def test_stopping_on_a_vertical_last_leg_holds_the_heading_flown_as_serial():
+    # a vertical last segment has no azimuth: 'stop' levels on the vehicle's heading
+    dive = [[0.0, 0.0, 2.0], [10.0, 0.0, 2.0], [10.0, 0.0, 8.0]]
+    serial = _same_as_serial([_mission(dive, 30.0, _g(end_behavior='stop'),
+                                       _start(0.0, 2.0, 2.0, 0.4), stop_on_complete=False)])
+    assert serial[0].completed
+
+
+def test_per_vehicle_guidance_steps_on_after_a_vehicle_before_it_ends_as_serial():
+    # three vehicles of the per-vehicle tier in one group, the first one's mission shorter
+    _same_as_serial([_mission(L_PATH, 2.0, _g(law='ilos')),
+                     _mission(L_PATH, 4.0, _g(law='ilos')),
+                     _mission(L_PATH, 4.0, _g(law='alos'))], vectorised=False)
+
+
+# ---------------------------------------------------------------------------------------
+# The fleet's autopilot against the scalar autopilot, step by step
+
+_REMUS = vehicle.remus100()
+#: Plants of one group each: fins of equal and of unequal authority, a fin missing.
+_FIN_PLANTS = {
+    'remus100': _REMUS,
+    'weak rudder': vehicle.remus100(N_uudr=-3.0),
+    'no stern plane': vehicle.remus100(M_uuds=0.0),
+    'no rudder': vehicle.remus100(N_uudr=0.0),
+    'centre of gravity ahead': vehicle.remus100(x_g=0.02),
+}
+#: Gain sets: the defaults, and the corners where a command sits exactly on its limit.
+_GAINS = {
+    'default': AutopilotGains(),
+    'no feed-forward rate': AutopilotGains(rate_feedforward=False),
+    # no gains on a fin-less channel or on the thrust, no reverse: command 0 = limit 0
+    'zero gains, no reverse': AutopilotGains(
+        kp_pitch=0.0, kd_pitch=0.0, ki_pitch=0.0, kp_yaw=0.0, kd_yaw=0.0, kp_surge=0.0,
+        ki_surge=0.0, surge_feedforward=False, restoring_compensation=False,
+        trim_feedforward=False, max_reverse_force=0.0),
+    'slow schedule, strong integrators': AutopilotGains(
+        min_schedule_speed=2.0, ki_pitch=40.0, ki_surge=40.0, kp_surge=1.0,
+        max_reference_rate=2.0),
+    'fast references': AutopilotGains(max_reference_rate=10.0, max_reference_interval=2.0),
+    # limits met exactly by the examples below: the rate of a 0.02 rad pitch step in
+    # 0.5 s, a set-point pitch of 0.25 rad (sin theta_d = sin 0.25 to the bit)
+    'rate limit on the step': AutopilotGains(
+        max_reference_rate=4.0 * quaternion.from_yaw_pitch(0.0, 0.02)[2]),
+    'pitch limit on the step': AutopilotGains(max_pitch_command=0.25, trim_feedforward=False,
+                                              restoring_compensation=False),
+    # the surge feed-forward at 1.5 m/s exactly on the thrust limit, no feedback
+    'feed-forward on the thrust limit': AutopilotGains(
+        kp_surge=0.0, ki_surge=0.0, max_surge_force=(-_REMUS.X_u - _REMUS.X_uu * 1.5) * 1.5),
+}
+_angle = st.sampled_from((0.0, 0.05, -0.05, 0.3, -0.3, 1.0, -1.0, 1.3, -1.3))
+_yaw = st.sampled_from((0.0, 0.3, -1.0, 0.5 * math.pi, -0.5 * math.pi, 3.0, -3.0))
+#: Set-point changes: none (the same set-point again), small (a rate within the limit),
+#: large (a jump), half a turn (q_base . q_d = 0 from +-pi/2) and a pitch beyond the limit.
+_change = st.sampled_from((0.0, 0.0, 0.0, 0.02, -0.02, 0.1, -0.3, 1.2, -math.pi))
+_speed = st.sampled_from((0.0, 0.5, -0.5, 2.0, -2.0, 0.2, 1.5, 2.5))
+_rate = st.sampled_from((0.0, 0.1, -0.1, 0.5))
+#: A physics step of one column: set-point yaw and pitch changes (applied when a
+#: set-point is due), attitude yaw and pitch, u, q, r.
+_step = st.tuples(_change, _change, _yaw, _angle, _speed, _rate, _rate)
+_STEADY = (0.0, 0.0, 0.0, 0.0, 1.5, 0.0, 0.0)
+_PITCH_UP = (0.0, 0.02, 0.0, 0.0, 1.5, 0.0, 0.0)
+_PITCH_DOWN = (0.0, -0.02, 0.0, 0.0, 1.5, 0.0, 0.0)
+_TURN = (0.02, 0.0, 0.0, 0.0, 1.2, 0.0, 0.0)
+_SLOWER = (0.0, 0.0, 0.0, 0.0, 1.2, 0.0, 0.0)
+_UP = (0.0, 0.25, 0.0, 0.25, 1.5, 0.0, 0.0)
+_DOWN = (0.0, -0.25, 0.0, -0.25, 1.5, 0.0, 0.0)
+_BEYOND_DOWN = (0.0, -0.02, 0.0, -0.27, 1.5, 0.0, 0.0)
+_NOSE_UP = (0.0, 0.3, 0.0, 0.0, 2.0, 0.0, 0.0)
+_NOSE_DOWN = (0.0, -0.3, 0.0, 0.0, 2.0, 0.0, 0.0)
+_FAST = (0.0, 0.0, 0.0, 0.0, 2.5, 0.0, 0.0)
+_SLOW = (0.0, 0.0, 0.0, 0.0, 0.8, 0.0, 0.0)
+
+
+def _close(x):
+    return pytest.approx(x, rel=1e-9, abs=1e-12)
+
+
+# a pitch and a yaw rate from the second set-point, then the same set-point again: the
+# rates expire two intervals after it, exactly on a physics step; the pitch rate exactly
+# on its limit, the thrust exactly on its limit
+@example(plant='remus100', gains=['rate limit on the step', 'feed-forward on the thrust limit'],
+         start=(0.0, 0.0), steps=[[_STEADY] * 2] * 4 + [[_PITCH_UP, _TURN]]
+         + [[_STEADY, _SLOWER]] * 19)
+# set-points pitched exactly to the pitch-command limit, up and down: not clipped; then
+# one beyond it (clipped: the clipped pitch has no rate) as the other's rate expires
+@example(plant='remus100', gains=['pitch limit on the step'] * 2, start=(0.0, 0.0),
+         steps=[[_STEADY] * 2] * 4 + [[_UP, _DOWN]] + [[_STEADY] * 2] * 7
+         + [[_STEADY, _BEYOND_DOWN]] + [[_STEADY] * 2] * 3)
+# the surge integrator wound down to full reverse thrust, then a speed below the
+# set-point: integrated again, out of the stop
+@example(plant='remus100', gains=['slow schedule, strong integrators'] * 2, start=(0.0, 0.0),
+         steps=[[_FAST] * 2] * 3 + [[_SLOW] * 2] * 2)
+# commands exactly on limits of zero: no stern plane and no pitch gains (moment 0, limit
+# 0), no reverse thrust and no surge gains (thrust 0, limit -0): the integrators integrate
+@example(plant='no stern plane', gains=['zero gains, no reverse'] * 2, start=(0.0, 0.0),
+         steps=[[_NOSE_UP, _NOSE_DOWN]] * 2)
+# the same set-point twice, then a new one exactly max_reference_interval (1 s) after the
+# one before it: its rate is taken
+@example(plant='remus100', gains=['default'] * 2, start=(0.0, 0.0),
+         steps=[[_STEADY] * 2] * 8 + [[_PITCH_UP, _TURN]] + [[_STEADY] * 2] * 3)
+# set-points half a turn apart (q_base . q_d = 0 exactly) and further (< 0: the short
+# way round is the other way), within a fast rate limit
+@example(plant='remus100', gains=['fast references'] * 2, start=(0.5 * math.pi, 0.0),
+         steps=[[_STEADY] * 2] * 4 + [[(-math.pi,) + _STEADY[1:], (-3.3,) + _STEADY[1:]]]
+         + [[_STEADY] * 2] * 3)
+# no rudder: the stern plane's own limit bounds the pitch moment, not the rudder's zero
+@example(plant='no rudder', gains=['default'] * 2, start=(0.0, 0.0),
+         steps=[[_PITCH_UP, _PITCH_DOWN]] * 2)
+@settings(max_examples=50, deadline=None)
+@given(plant=st.sampled_from(sorted(_FIN_PLANTS)),
+       gains=st.lists(st.sampled_from(sorted(_GAINS)), min_size=2, max_size=2),
+       start=st.tuples(_yaw, _angle),
+       steps=st.lists(st.lists(_step, min_size=2, max_size=2), min_size=8, max_size=40))
+def test_the_fleet_autopilot_is_the_scalar_autopilot_column_by_column(plant, gains, start,
+                                                                      steps):
+    # Autopilot.set_reference per set-point and update_fast per physics step, as the
+    # simulator calls them, against _command and _autopilot over two columns. Dyadic
+    # times (8 Hz physics, a set-point every 4 steps): a rate expires exactly on its
+    # boundary of two intervals; a set-point repeated exactly is no new sample.
+    params = _FIN_PLANTS[plant]
+    specs = [MissionSpec(L_PATH, guidance=_g(),
+                         vehicle=VehicleSetup(params=params, gains=_GAINS[name],
+                                              physics_rate=8.0),
+                         run=RunSettings(max_duration=10.0, guidance_rate=2.0,
+                                         surge_speed=1.5))
+             for name in gains]
+    fleet = _Fleet(specs)
+    scalar = [Autopilot(spec.vehicle.gains, params) for spec in specs]
+    dt = fleet.dt
+    assert dt == 0.125 and fleet.substeps == 4
+    angles = [start] * len(specs)
+    for n, columns in enumerate(steps):
+        if n % fleet.substeps == 0:
+            angles = [(yaw + d_yaw, pitch + d_pitch) for (yaw, pitch), (d_yaw, d_pitch, *_)
+                      in zip(angles, columns)]
+            set_points = [quaternion.from_yaw_pitch(*a) for a in angles]
+            fleet._command(np.array(set_points).T)
+            for ap, q_d in zip(scalar, set_points):
+                ap.set_reference(q_d)
+        attitudes = [quaternion.from_yaw_pitch(yaw, pitch) for _, _, yaw, pitch, *_ in columns]
+        for j, (_, _, yaw, pitch, u, q, r) in enumerate(columns):
+            fleet.att[:, j] = attitudes[j]
+            fleet.s[3, j], fleet.s[4, j] = pitch, yaw
+            fleet.s[5, j], fleet.s[8, j], fleet.s[9, j] = u, q, r
+        with warnings.catch_warnings():
+            warnings.simplefilter('error')          # a missing fin is no 0/0 warning
+            out = fleet._autopilot()
+        for j, (ap, (_, _, _, _, u, q, r)) in enumerate(zip(scalar, columns)):
+            expected = ap.update_fast(attitudes[j], u, q, r, set_points[j], 1.5, dt)
+            np.testing.assert_allclose(out[:, j], expected, rtol=1e-9, atol=1e-12)
+            assert fleet.pitch_integral[j] == _close(ap.pitch_integral)
+            assert fleet.surge_integral[j] == _close(ap.surge_integral)
+            assert (fleet.q_ref[j], fleet.r_ref[j]) == _close(ap.reference_rate)
