@@ -231,7 +231,7 @@ class MissionResult:
 
 def error_statistics(values: Sequence[float]) -> Dict[str, Any]:
     """Return ``{'rms', 'max' (of |value|), 'samples'}`` (m); rms and max None if empty."""
-    a = np.abs(np.asarray(values, dtype=float).reshape(-1))
+    a = np.abs(np.asarray(values, dtype=float))    # any shape: the figures take every element
     if a.size == 0:
         return {'rms': None, 'max': None, 'samples': 0}
     return {'rms': float(np.sqrt(np.mean(a * a))), 'max': float(a.max()),

@@ -110,3 +110,25 @@ def test_error_statistics_take_absolute_values():
     assert error_statistics([-3.0, 4.0]) == {'rms': pytest.approx(math.sqrt(12.5)),
                                              'max': 4.0, 'samples': 2}
     assert error_statistics([]) == {'rms': None, 'max': None, 'samples': 0}
+
+
+def test_the_convergence_definition_states_the_threshold_and_the_steady_distance():
+    m = synthetic(convergence_threshold=2.5, steady_along_track=40.0).track_error_metrics()
+    assert m['convergence']['definition'] == (
+        'from the first sample with sqrt(y_e^2 + z_e^2) < 2.5 m; steady = converged samples '
+        'at least 40 m along the active segment')
+
+
+def test_error_statistics_of_single_precision_errors_are_computed_in_double_precision():
+    values = np.array([0.1, -0.2, 0.3, 1e-4, -7.7], dtype=np.float32)
+    wide = values.astype(float)                 # the same numbers, exactly
+    expected = math.sqrt(math.fsum(v * v for v in wide) / len(wide))
+    stats = error_statistics(values)
+    assert stats['rms'] == pytest.approx(expected, rel=1e-15)
+    assert stats['max'] == float(np.float32(7.7)) and stats['samples'] == 5
+
+
+def test_error_statistics_take_every_element_of_any_shape():
+    grid = [[3.0, -4.0], [0.0, 0.0]]
+    assert error_statistics(grid) == {'rms': 2.5, 'max': 4.0, 'samples': 4}
+    assert error_statistics(-2.0) == {'rms': 2.0, 'max': 2.0, 'samples': 1}
