@@ -120,3 +120,29 @@ def test_initial_conditions_sweep_in_processes_matches_serial():
     specs = [MissionSpec(SHORT, vehicle=VehicleSetup(initial_state=s0)) for s0 in starts]
     _assert_identical(run_missions(specs, backend='processes', workers=2),
                       run_missions(specs))
+
+
+@pytest.mark.parametrize('workers, cpus, expected', [
+    (None, 3, 3),         # one process per CPU by default
+    (None, None, 1),      # the CPU count unknown: one
+    (2, 3, 2),            # as asked
+])
+def test_the_processes_backend_sizes_its_pool_as_asked_or_one_per_cpu(
+        monkeypatch, workers, cpus, expected):
+    import concurrent.futures
+    from quatlos_ros.sim import missions
+    sizes = []
+
+    class RecordingPool(ThreadPoolExecutor):
+        """A pool that records the size it was asked for and flies on one thread."""
+
+        def __init__(self, max_workers=None):
+            sizes.append(max_workers)
+            super().__init__(max_workers=1)
+
+    monkeypatch.setattr(concurrent.futures, 'ProcessPoolExecutor', RecordingPool)
+    monkeypatch.setattr(missions.os, 'cpu_count', lambda: cpus)
+    spec = MissionSpec(SHORT, run=RunSettings(max_duration=1.0))
+    results = run_missions([spec], backend='processes', workers=workers)
+    assert sizes == [expected]
+    assert results[0].spec == spec and results[0].t.size == 11
