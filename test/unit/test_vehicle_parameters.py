@@ -1,0 +1,108 @@
+"""
+VehicleParameters' validation: every rule at its boundary, on both plants (vehicle.py).
+
+Each rule of ``VehicleParameters.__post_init__`` is tried just outside its bound (refused,
+naming the field) and on it (accepted where the rule alone decides), so a rule that is
+dropped, loosened or tightened shows.
+"""
+
+from dataclasses import fields
+import math
+
+import pytest
+
+from quatlos_ros.sim import vehicle
+
+PLANTS = sorted(vehicle.PLANTS)
+POSITIVE = ('weight', 'buoyancy', 'length', 'diameter', 'rho', 'gravity', 'I_yy', 'I_zz',
+            'max_fin_angle', 'fin_rate', 'max_thrust', 'rpm_reference', 'thrust_reference')
+NON_NEGATIVE = ('max_reverse_thrust', 'thrust_time_constant', 'crossflow_coefficient',
+                'crossflow_half_length')
+#: Added mass, drag and fin drag: <= 0 in the marine sign convention.
+NON_POSITIVE = ('X_udot', 'Y_vdot', 'Z_wdot', 'M_qdot', 'N_rdot', 'X_uu', 'Y_vv', 'Z_ww',
+                'M_qq', 'N_rr', 'X_u', 'Y_v', 'Z_w', 'M_q', 'N_r', 'X_uudrdr', 'X_uudsds')
+NUMBERS = tuple(f.name for f in fields(vehicle.VehicleParameters)
+                if f.name not in ('name', 'source', 'added_mass_coriolis'))
+
+
+def _refused(name, **change):
+    with pytest.raises(ValueError) as refused:
+        vehicle.plant(name, **change)
+    message = str(refused.value)
+    assert message.startswith('invalid vehicle parameters: ')
+    return message
+
+
+@pytest.mark.parametrize('name', PLANTS)
+def test_every_number_must_be_finite_and_only_the_fin_rate_may_be_infinite(name):
+    for key in NUMBERS:
+        assert f'{key} must be a finite number (got nan)' in _refused(name, **{key: math.nan})
+        if key != 'fin_rate':
+            assert f'{key} must be a finite number (got inf)' in _refused(
+                name, **{key: math.inf})
+    assert vehicle.plant(name, fin_rate=math.inf).fin_rate == math.inf   # ideal fins
+    assert 'weight must be a finite number (got None)' in _refused(name, weight=None)
+
+
+@pytest.mark.parametrize('name', PLANTS)
+@pytest.mark.parametrize('key', POSITIVE)
+def test_sizes_masses_and_limits_must_be_positive(name, key):
+    assert f'{key} must be > 0 (got 0.0)' in _refused(name, **{key: 0.0})
+    assert f'{key} must be > 0 (got -1.0)' in _refused(name, **{key: -1.0})
+
+
+@pytest.mark.parametrize('name', PLANTS)
+@pytest.mark.parametrize('key', NON_NEGATIVE)
+def test_reverse_thrust_lag_and_strip_drag_may_be_zero_but_not_negative(name, key):
+    assert getattr(vehicle.plant(name, **{key: 0.0}), key) == 0.0
+    assert f'{key} must be >= 0 (got -0.001)' in _refused(name, **{key: -0.001})
+
+
+@pytest.mark.parametrize('key', NON_POSITIVE)
+def test_added_mass_and_drag_may_be_zero_but_not_positive(key):
+    # the MSS plant: no split cross-flow drag, so a zero there is still dissipative
+    assert getattr(vehicle.plant('mss_remus100', **{key: 0.0}), key) == 0.0
+    message = _refused('remus100', **{key: 0.001})
+    assert f'{key} must be <= 0 (marine sign convention; got 0.001)' in message
+
+
+def test_added_mass_must_be_symmetric_in_both_planes():
+    assert 'Y_rdot (2.5) != N_vdot (1.93)' in _refused('remus100', Y_rdot=2.5)
+    assert 'Z_qdot (-1.93) != M_wdot (-2.5)' in _refused('remus100', M_wdot=-2.5)
+    p = vehicle.remus100(Y_rdot=2.5, N_vdot=2.5, Z_qdot=-2.5, M_wdot=-2.5)
+    assert (p.Y_rdot, p.M_wdot) == (2.5, -2.5)
+
+
+@pytest.mark.parametrize('key', ['max_pitch', 'max_fin_angle'])
+def test_pitch_bound_and_fin_limit_lie_strictly_between_zero_and_a_right_angle(key):
+    half_pi = 0.5 * math.pi
+    assert f'{key} must be in (0, pi/2) rad' in _refused('remus100', **{key: half_pi})
+    assert f'{key} must be in (0, pi/2) rad' in _refused('remus100', **{key: -0.1})
+    inside = math.nextafter(half_pi, 0.0)
+    assert getattr(vehicle.remus100(**{key: inside}), key) == inside
+    assert getattr(vehicle.remus100(**{key: 1e-6}), key) == 1e-6
+
+
+def test_every_problem_is_listed_at_once():
+    message = _refused('remus100', weight=-1.0, rho=0.0, X_uu=1.0, max_reverse_thrust=-1.0)
+    assert message == ('invalid vehicle parameters: weight must be > 0 (got -1.0); rho must '
+                       'be > 0 (got 0.0); max_reverse_thrust must be >= 0 (got -1.0); X_uu '
+                       'must be <= 0 (marine sign convention; got 1.0)')
+
+
+def test_a_mass_matrix_that_is_not_positive_definite_is_refused():
+    # the CG 1 m below the CB couples surge and pitch more than their inertias allow
+    assert 'mass matrix not positive definite' in _refused('remus100', z_g=1.0)
+    assert vehicle.remus100(z_g=0.5).z_g == 0.5
+
+
+def test_cross_flow_drag_that_pumps_energy_is_refused_in_either_plane():
+    # with no sway drag, the positive Y_rr of Prestero's split puts power in near r = 0
+    assert 'sway-yaw cross-flow (Y_vv, Y_rr, N_vv, N_rr) drag is not dissipative' in _refused(
+        'remus100', Y_vv=0.0)
+    assert 'heave-pitch cross-flow (Z_ww, Z_qq, M_ww, M_qq) drag is not dissipative' in \
+        _refused('remus100', Z_ww=0.0)
+    assert 'horizontal (Y_uv, Y_ur, N_uv, N_ur) lift is not dissipative' in _refused(
+        'remus100', Y_uv=0.1)
+    assert 'vertical (Z_uw, Z_uq, M_uw, M_uq) lift is not dissipative' in _refused(
+        'remus100', Z_uw=0.1)
