@@ -312,6 +312,45 @@ def test_default_max_duration_scales_with_the_path_length_and_speed():
     assert r.completed and r.completion_time < r.duration
 
 
+def test_the_default_duration_allows_three_times_the_3d_path_length_at_the_set_speed():
+    # 5 m (3 north, 4 down) then 12 m east: 17 m of path; at 1.5 m/s ahead or astern,
+    # and at 0.1 m/s for any slower set-point (zero included)
+    path = [[0.0, 0.0, 0.0], [3.0, 0.0, 4.0], [3.0, 12.0, 4.0]]
+    for surge, expected in ((1.5, 94.0), (-1.5, 94.0), (0.05, 570.0)):
+        r = run_mission(path, run=RunSettings(surge_speed=surge))
+        assert r.settings['max_duration'] == pytest.approx(expected, rel=1e-12), surge
+
+
+def test_a_duration_of_whole_guidance_steps_is_flown_to_its_end_despite_rounding():
+    # 0.29 s x 100 Hz = 28.999999999999996 in floating point: still 29 steps
+    setup = VehicleSetup(physics_rate=100.0)
+    r = run_mission(LINE, vehicle=setup, run=RunSettings(guidance_rate=100.0, max_duration=0.29))
+    assert r.t.size == 30 and r.duration == pytest.approx(0.29, abs=1e-12)
+    # a duration between two steps ends at the last whole step
+    r = run_mission(LINE, vehicle=setup, run=RunSettings(guidance_rate=100.0, max_duration=0.295))
+    assert r.t.size == 30 and r.duration == pytest.approx(0.29, abs=1e-12)
+    assert r.warnings == ['mission not completed within 0.3 s']
+
+
+def test_the_settings_record_what_was_flown_under_the_parameter_names():
+    guidance = GuidanceConfig(lookahead_horizontal=7.0)
+    params = vehicle.remus100(max_reverse_thrust=4.0)
+    gains = AutopilotGains(max_surge_force=8.0)     # the gains bind ahead, the plant astern
+    setup = VehicleSetup(params=params, gains=gains, current_ned=(0.1, -0.2, 0.0),
+                         physics_rate=40.0, initial_state=_start(y=3.0, u=1.2))
+    run = RunSettings(surge_speed=1.2, guidance_rate=8.0, max_duration=2.0,
+                      stop_on_complete=False, velocity_feedback='water')
+    r = run_mission(LINE, guidance=guidance, vehicle=setup, run=run)
+    assert r.settings == {
+        **{f.name: getattr(guidance, f.name) for f in fields(guidance)},
+        'current_ned': (0.1, -0.2, 0.0), 'current_schedule': None,
+        'initial_state': setup.initial_state, 'physics_rate': 40.0, 'vehicle': 'remus100',
+        'surge_speed': 1.2, 'guidance_rate': 8.0, 'max_duration': 2.0,
+        'stop_on_complete': False, 'velocity_feedback': 'water',
+        'actuator_limits': {'max_thrust': 8.0, 'max_reverse_thrust': 4.0,
+                            'max_fin_angle': params.max_fin_angle}}
+
+
 def test_run_settings_set_the_sampling_the_stop_rule_and_the_surge():
     r = run_mission(LINE, vehicle=VehicleSetup(physics_rate=100.0),
                     run=RunSettings(surge_speed=1.0, guidance_rate=20.0, max_duration=30.0,
