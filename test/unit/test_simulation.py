@@ -2,11 +2,12 @@
 
 from dataclasses import replace
 import math
+import time
 
 import numpy as np
 import pytest
 
-from quatlos_ros.guidance import GuidanceConfig, quaternion
+from quatlos_ros.guidance import Guidance, GuidanceConfig, quaternion
 from quatlos_ros.guidance.path import PathRejected
 from quatlos_ros.sim import AUVSimulator, MissionSpec, run_mission, run_missions
 from quatlos_ros.sim import RunSettings, vehicle, VehicleSetup
@@ -375,6 +376,37 @@ def test_mission_result_signals_have_documented_shapes(survey_result):
     assert 280.0 < s['time_to_complete'] < 400.0
 
 
+def test_each_sample_holds_the_guidance_output_for_the_state_it_records():
+    """Replaying the recorded states through a fresh guidance gives the recorded outputs."""
+    config = GuidanceConfig(law='alos')          # drift estimates that move
+    r = run_mission(SURVEY[:4], guidance=config,
+                    vehicle=VehicleSetup(current_ned=(0.0, 0.2, 0.0)),
+                    run=RunSettings(max_duration=60.0, stop_on_complete=False))
+    guidance = Guidance(config)
+    guidance.set_path(r.spec.waypoints, position=tuple(r.position[0]))
+    for k in range(r.t.size):
+        out = guidance.step(tuple(r.position[k]), tuple(r.velocity[k, :3]),
+                            tuple(r.attitude[k]), k * 0.1)
+        assert r.t[k] == k * 0.1
+        np.testing.assert_array_equal(r.desired_attitude[k], out.quaternion)
+        assert (r.cross_track_error[k], r.vertical_track_error[k], r.along_track_error[k],
+                r.active_segment[k], r.distance_to_go[k]) == (
+            out.cross_track_error, out.vertical_track_error, out.along_track_error,
+            out.segment, out.distance_to_go)
+        np.testing.assert_array_equal(r.los_point[k], out.los_point)
+        np.testing.assert_array_equal(r.drift_estimate[k], out.drift_estimate)
+    assert np.ptp(r.drift_estimate[:, 0]) > 1e-3 and np.ptp(r.active_segment) == 1
+    np.testing.assert_array_equal(r.waypoints, guidance.waypoints)
+    np.testing.assert_array_equal(r.flown_path, guidance.flown_path())
+
+
+def test_the_wall_time_is_the_time_the_flight_took():
+    started = time.perf_counter()
+    r = run_mission(LINE, run=RunSettings(max_duration=20.0))
+    assert 0.0 < r.wall_time <= time.perf_counter() - started
+    assert r.real_time_factor == r.duration / r.wall_time
+
+
 def test_lookahead_sweep_in_one_call_trades_speed_for_smoothness():
     base = MissionSpec(LINE, vehicle=VehicleSetup(initial_state=_offset_start(20.0)),
                        run=RunSettings(max_duration=120.0, stop_on_complete=False))
@@ -403,7 +435,8 @@ def test_pitch_bound_hit_in_a_mission_is_reported():
     r = run_mission([[0.0, 0.0, 0.0], [60.0, 0.0, 40.0]], vehicle=VehicleSetup(params=p),
                     run=RunSettings(max_duration=60.0))
     assert r.pitch_limit_count > 0
-    assert any('pitch bound' in w for w in r.warnings)
+    assert (f'pitch bound of 10.0 deg hit in {r.pitch_limit_count} physics steps; the '
+            'attitude there is clipped, not physical') in r.warnings
 
 
 def test_invalid_runner_settings_are_rejected():
