@@ -438,3 +438,85 @@ def test_the_simulator_feeds_each_command_to_the_reference_rate():
     assert checked.autopilot.reference_rate[1] == pytest.approx(0.2, rel=1e-4)
     checked.reset()
     assert checked.autopilot.reference_rate == (0.0, 0.0)
+
+
+# ------------------------------------------------------------------ limits, both signs
+
+
+def test_mirrored_yaw_errors_and_rates_give_mirrored_rudders_at_any_pitch():
+    for psi in (0.0, 1.0, -2.5):
+        for theta in (0.0, 0.4, -0.6):
+            attitude = quaternion.from_yaw_pitch(psi, theta)
+            for delta, r in ((0.05, 0.02), (0.3, -0.1), (0.01, 0.0)):
+                port = _cmd(attitude, quaternion.from_yaw_pitch(psi - delta, theta),
+                            nu=(U, 0.0, 0.0, 0.0, -r))
+                starboard = _cmd(attitude, quaternion.from_yaw_pitch(psi + delta, theta),
+                                 nu=(U, 0.0, 0.0, 0.0, r))
+                assert starboard.rudder == pytest.approx(-port.rudder, rel=1e-9, abs=1e-15)
+                assert starboard.rudder != 0.0
+                assert starboard.stern_plane == pytest.approx(port.stern_plane, abs=1e-12)
+
+
+@pytest.mark.parametrize('sign', [1.0, -1.0], ids=['ahead', 'astern'])
+def test_thrust_saturated_either_way_integrates_only_the_error_that_leads_out(sign):
+    p = vehicle.remus100()
+    q = quaternion.IDENTITY
+    steps = 50
+    # driven into the limit by its error: the integrator holds
+    ap = Autopilot(BARE, p)
+    for _ in range(steps):
+        c = ap.update(q, (0.0, 0.0, 0.0, 0.0, 0.0), q, sign * 10.0, DT)
+    limit = p.max_thrust if sign > 0 else -p.max_reverse_thrust
+    assert c.thrust == limit and ap.saturated.thrust
+    assert ap.surge_integral == 0.0
+    # held in the limit by the drag feed-forward at 3 m/s, 0.2 m/s faster than asked:
+    # the error points out of the limit and is integrated
+    ap = Autopilot(BARE, p)
+    nu = (sign * 3.2, 0.0, 0.0, 0.0, 0.0)
+    for _ in range(steps):
+        c = ap.update(q, nu, q, sign * 3.0, DT)
+    assert c.thrust == limit and ap.saturated.thrust
+    assert ap.surge_integral == pytest.approx(-sign * 0.2 * DT * steps, rel=1e-9)
+
+
+@pytest.mark.parametrize('sign', [1.0, -1.0], ids=['nose-up', 'nose-down'])
+def test_stern_plane_saturated_either_way_integrates_only_the_error_that_leads_out(sign):
+    p = vehicle.remus100()
+    level = quaternion.IDENTITY
+    steps = 50
+    # a pitch error beyond the fins: saturated, the integrator holds
+    ap = Autopilot(BARE, p)
+    for _ in range(steps):
+        c = ap.update(level, NU, quaternion.from_yaw_pitch(0.0, sign * 0.6), U, DT)
+    assert c.stern_plane == -sign * p.max_fin_angle and ap.saturated.stern_plane
+    assert ap.pitch_integral == 0.0
+    # a small error the other way, the fins saturated by the rate damping of a fast
+    # pitch rate: that error is integrated, 2 vec(q_d)_y per second
+    ap = Autopilot(BARE, p)
+    q_d = quaternion.from_yaw_pitch(0.0, -sign * 0.01)
+    for _ in range(steps):
+        c = ap.update(level, (U, 0.0, 0.0, -sign * 2.0, 0.0), q_d, U, DT)
+    assert c.stern_plane == -sign * p.max_fin_angle and ap.saturated.stern_plane
+    assert ap.pitch_integral == pytest.approx(2.0 * q_d[2] * DT * steps, rel=1e-9)
+
+
+def test_a_yaw_error_of_exactly_half_a_turn_is_taken_to_starboard():
+    # w_e = 0 exactly: s = +1 (MATH.md §7), e = 2 (0, 0, 1); q and -q alike
+    # (40 N m asked: the rudder at its starboard stop)
+    for q_d in ((0.0, 0.0, 0.0, 1.0), (-0.0, 0.0, 0.0, 1.0)):
+        c = _cmd(quaternion.IDENTITY, q_d)
+        assert c.rudder == pytest.approx(-vehicle.remus100().max_fin_angle)
+        assert _moments(c)[1] > 0.0
+
+
+@pytest.mark.parametrize('u', [-0.5, 0.0, 0.3])
+def test_at_and_below_the_minimum_schedule_speed_either_way_the_fins_act_as_at_it_ahead(u):
+    g = BARE
+    assert g.min_schedule_speed == 0.5
+    level = quaternion.IDENTITY
+    q_d = quaternion.from_yaw_pitch(0.02, 0.01)
+    nu = (u, 0.0, 0.0, 0.01, -0.02)
+    slow, at_minimum = _cmd(level, q_d, nu=nu, surge=u), _cmd(level, q_d, nu=(0.5,) + nu[1:])
+    assert (slow.rudder, slow.stern_plane) == (at_minimum.rudder, at_minimum.stern_plane)
+    astern = _cmd(level, q_d, nu=(-0.6,) + nu[1:])       # beyond it astern: reversed fins
+    assert astern.rudder * at_minimum.rudder < 0.0
