@@ -553,3 +553,96 @@ def test_state_with_wrong_size_is_rejected():
         vehicle.rk4_step(np.zeros(10), (0.0, 0.0, 0.0), 0.0)
     with pytest.raises(ValueError, match='controls'):
         vehicle.simulate(vehicle.remus100(), (1.0, 0.0), 1.0)
+
+
+def test_jacobian_has_the_kinematic_rows_in_closed_form_and_sees_the_current():
+    p = vehicle.remus100()
+    th, psi = 0.3, -1.1
+    s = np.array([5.0, -2.0, 10.0, th, psi, 1.4, 0.1, -0.05, 0.02, -0.03])
+    controls = (4.0, 0.05, -0.02)
+    current = (0.3, -0.2, 0.1)
+    jac = vehicle.jacobian(p, s, controls, current)
+    rz = np.array([[math.cos(psi), -math.sin(psi), 0.0],
+                   [math.sin(psi), math.cos(psi), 0.0], [0.0, 0.0, 1.0]])
+    ry = np.array([[math.cos(th), 0.0, math.sin(th)], [0.0, 1.0, 0.0],
+                   [-math.sin(th), 0.0, math.cos(th)]])
+    np.testing.assert_allclose(jac[0:3, 5:8], rz @ ry, atol=1e-8)     # (x, y, z)' = R (u, v, w)
+    assert jac[3, 8] == pytest.approx(1.0, abs=1e-8)                   # theta' = q
+    assert jac[4, 9] == pytest.approx(1.0 / math.cos(th), abs=1e-8)    # psi' = r / cos(theta)
+    # the dynamics rows: central differences of the derivative in that current
+    for i in (3, 4, 5, 7):
+        step = np.zeros(10)
+        step[i] = 1e-6
+        expected = (vehicle.derivative(s + step, controls, p, current)
+                    - vehicle.derivative(s - step, controls, p, current)) / 2e-6
+        np.testing.assert_allclose(jac[:, i], expected, rtol=1e-9, atol=1e-12)
+    still = vehicle.jacobian(p, s, controls)
+    assert np.max(np.abs(still[5:, 3:5] - jac[5:, 3:5])) > 1e-3    # the current matters
+
+
+def test_open_loop_inputs_are_refused_naming_the_argument():
+    p = vehicle.remus100()
+    s0 = vehicle.initial_state(u=1.0)
+    cases = [
+        (lambda: vehicle.rk4_step(s0, (1.0, 0.0), DT, p),
+         'controls (thrust, rudder, stern_plane) must be 3 finite numbers'),
+        (lambda: vehicle.rk4_step(s0, (1.0, 0.0, 0.0), DT, p, (0.0, math.nan, 0.0)),
+         'current_ned must be 3 finite numbers'),
+        (lambda: vehicle.simulate(p, (1.0, 0.0, 0.0), 1.0, s0, current_ned=(0.0, 0.0)),
+         'current_ned must be 3 finite numbers'),
+        (lambda: vehicle.simulate(p, (1.0, 0.0, math.inf), 1.0, s0),
+         'controls (thrust, rudder, stern_plane) must be 3 finite numbers'),
+        (lambda: vehicle.simulate(p, lambda t, s: (1.0, 0.0), 1.0, s0),
+         'controls returned by the schedule must be 3 finite numbers'),
+        (lambda: vehicle.simulate(p, (1.0, 0.0, 0.0), 1.0, s0, initial_actuators=(0.0,)),
+         'initial_actuators must be 3 finite numbers'),
+    ]
+    for call, message in cases:
+        with pytest.raises(ValueError) as refused:
+            call()
+        assert str(refused.value).startswith(message + ', got ')
+    for dt in (0.0, -0.02, math.nan, math.inf):
+        with pytest.raises(ValueError) as refused:
+            vehicle.simulate(p, (1.0, 0.0, 0.0), 1.0, s0, dt=dt)
+        assert str(refused.value) == f'dt must be a positive finite time step, got {dt!r}'
+    for duration in (-1.0, math.nan, math.inf):
+        with pytest.raises(ValueError) as refused:
+            vehicle.simulate(p, (1.0, 0.0, 0.0), duration, s0)
+        assert str(refused.value) == f'duration must be finite and >= 0 s, got {duration!r}'
+    t, states = vehicle.simulate(p, (1.0, 0.0, 0.0), 0.0, s0)     # no time: the start only
+    np.testing.assert_array_equal(t, [0.0])
+    np.testing.assert_array_equal(states, [s0])
+
+
+def test_simulate_flies_the_model_step_in_the_current_from_the_actuators_given():
+    p = vehicle.remus100()
+    mdl = vehicle.model(p)
+    current = (0.2, -0.1, 0.05)
+    s0 = vehicle.initial_state(u=1.2, psi=0.4)
+    command, start = (5.0, 0.1, -0.05), (2.0, -0.1, 0.1)
+    t, states, acts = vehicle.simulate_actuated(p, command, 0.5, s0, current_ned=current,
+                                                initial_actuators=start)
+    np.testing.assert_allclose(np.diff(t), 0.02, atol=1e-15)      # the default step
+    s, a = tuple(s0), start
+    for k in range(25):
+        s, a, _ = mdl.step(s, a, command, *current, 0.02)
+        np.testing.assert_array_equal(states[k + 1], s)
+        np.testing.assert_array_equal(acts[k + 1], a)
+    t2, states2 = vehicle.simulate(p, command, 0.5, s0, current_ned=current,
+                                   initial_actuators=start)
+    np.testing.assert_array_equal(states2, states)
+
+
+def test_energy_is_the_kinetic_energy_plus_every_restoring_potential():
+    p = vehicle.remus100(x_g=0.01, x_b=0.003, z_b=-0.002)
+    s = np.array([3.0, -1.0, 12.0, 0.4, 1.0, 1.3, 0.2, -0.1, 0.05, -0.04])
+    nu = s[5:]
+    W, B = p.weight, p.buoyancy
+    expected = (0.5 * nu @ vehicle.mass_matrix(p) @ nu
+                + (p.z_g * W - p.z_b * B) * (1.0 - math.cos(0.4))
+                + (p.x_g * W - p.x_b * B) * math.sin(0.4) - (W - B) * 12.0)
+    assert vehicle.energy(s, p) == pytest.approx(expected, rel=1e-14)
+    level = s.copy()
+    level[3] = 0.0
+    assert vehicle.energy(level, p) == pytest.approx(
+        0.5 * nu @ vehicle.mass_matrix(p) @ nu - (W - B) * 12.0, rel=1e-14)

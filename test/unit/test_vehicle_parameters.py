@@ -78,6 +78,7 @@ def test_pitch_bound_and_fin_limit_lie_strictly_between_zero_and_a_right_angle(k
     half_pi = 0.5 * math.pi
     assert f'{key} must be in (0, pi/2) rad' in _refused('remus100', **{key: half_pi})
     assert f'{key} must be in (0, pi/2) rad' in _refused('remus100', **{key: -0.1})
+    assert f'{key} must be in (0, pi/2) rad' in _refused('remus100', **{key: 0.0})
     inside = math.nextafter(half_pi, 0.0)
     assert getattr(vehicle.remus100(**{key: inside}), key) == inside
     assert getattr(vehicle.remus100(**{key: 1e-6}), key) == 1e-6
@@ -106,3 +107,10 @@ def test_cross_flow_drag_that_pumps_energy_is_refused_in_either_plane():
         'remus100', Y_uv=0.1)
     assert 'vertical (Z_uw, Z_uq, M_uw, M_uq) lift is not dissipative' in _refused(
         'remus100', Z_uw=0.1)
+
+
+def test_an_unknown_plant_is_refused_listing_the_known_ones():
+    with pytest.raises(ValueError) as refused:
+        vehicle.plant('remus600')
+    assert str(refused.value) == ("unknown plant 'remus600'; known plants: mss_remus100, "
+                                  'remus100')
