@@ -114,3 +114,12 @@ def test_an_unknown_plant_is_refused_listing_the_known_ones():
         vehicle.plant('remus600')
     assert str(refused.value) == ("unknown plant 'remus600'; known plants: mss_remus100, "
                                   'remus100')
+
+
+def test_lift_is_judged_by_the_symmetric_part_of_its_block():
+    # N_uv = -15 kg: the block's off-diagonal terms 6.15 and 19.57 add up to a symmetric
+    # part [[-28.6, 12.86], [12.86, -3.93]] with a positive eigenvalue (their difference
+    # alone would be dissipative); -22 kg is still dissipative
+    message = _refused('remus100', N_uv=-15.0)
+    assert 'horizontal (Y_uv, Y_ur, N_uv, N_ur) lift is not dissipative' in message
+    assert vehicle.remus100(N_uv=-22.0).N_uv == -22.0
