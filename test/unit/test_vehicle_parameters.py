@@ -123,3 +123,11 @@ def test_lift_is_judged_by_the_symmetric_part_of_its_block():
     message = _refused('remus100', N_uv=-15.0)
     assert 'horizontal (Y_uv, Y_ur, N_uv, N_ur) lift is not dissipative' in message
     assert vehicle.remus100(N_uv=-22.0).N_uv == -22.0
+
+
+@pytest.mark.parametrize('name', PLANTS)
+def test_as_dict_gives_every_field_and_rebuilds_the_same_plant(name):
+    p = vehicle.plant(name)
+    values = p.as_dict()
+    assert list(values) == [f.name for f in fields(p)]
+    assert vehicle.VehicleParameters(**values) == p
