@@ -131,3 +131,19 @@ def test_as_dict_gives_every_field_and_rebuilds_the_same_plant(name):
     values = p.as_dict()
     assert list(values) == [f.name for f in fields(p)]
     assert vehicle.VehicleParameters(**values) == p
+
+
+def test_energy_put_in_beyond_rounding_is_refused_and_up_to_it_accepted():
+    # the MSS plant: no Munk terms in its lift and no split cross-flow drag, so one
+    # coefficient alone sets the largest eigenvalue (lift) or the peak power (drag)
+    mss = 'mss_remus100'
+    assert vehicle.plant(mss, Y_uv=1e-12).Y_uv == 1e-12          # eigenvalue 1e-12: rounding
+    assert 'horizontal (Y_uv, Y_ur, N_uv, N_ur) lift is not dissipative' in _refused(
+        mss, Y_uv=2e-12)
+    assert 'horizontal (Y_uv, Y_ur, N_uv, N_ur) lift is not dissipative' in _refused(
+        mss, Y_uv=0.5)
+    assert vehicle.plant(mss, Y_rr=1e-13).Y_rr == 1e-13           # peak power 4e-14
+    assert 'sway-yaw cross-flow (Y_vv, Y_rr, N_vv, N_rr) drag is not dissipative' in \
+        _refused(mss, Y_rr=1.0)                                  # peak power 0.38
+    assert 'heave-pitch cross-flow (Z_ww, Z_qq, M_ww, M_qq) drag is not dissipative' in \
+        _refused(mss, M_ww=1.0)
