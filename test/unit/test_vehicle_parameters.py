@@ -91,6 +91,12 @@ def test_every_problem_is_listed_at_once():
                        'must be <= 0 (marine sign convention; got 1.0)')
 
 
+def test_every_number_that_is_no_finite_number_is_listed_at_once():
+    assert _refused('remus100', weight=math.nan, rho=math.inf) == (
+        'invalid vehicle parameters: weight must be a finite number (got nan); rho must be a '
+        'finite number (got inf)')
+
+
 def test_a_mass_matrix_that_is_not_positive_definite_is_refused():
     # the CG 1 m below the CB couples surge and pitch more than their inertias allow
     assert 'mass matrix not positive definite' in _refused('remus100', z_g=1.0)
@@ -147,3 +153,18 @@ def test_energy_put_in_beyond_rounding_is_refused_and_up_to_it_accepted():
         _refused(mss, Y_rr=1.0)                                  # peak power 0.38
     assert 'heave-pitch cross-flow (Z_ww, Z_qq, M_ww, M_qq) drag is not dissipative' in \
         _refused(mss, M_ww=1.0)
+
+
+@pytest.mark.parametrize('plane, keys', [
+    ('sway-yaw cross-flow (Y_vv, Y_rr, N_vv, N_rr)', ('Y_vv', 'Y_rr', 'N_vv', 'N_rr')),
+    ('heave-pitch cross-flow (Z_ww, Z_qq, M_ww, M_qq)', ('Z_ww', 'Z_qq', 'M_ww', 'M_qq'))])
+def test_cross_flow_drag_is_judged_by_its_power_in_every_direction(plane, keys):
+    # power on the unit circle: k_ss |c|^3 + k_sr c s |s| + k_rs s c |c| + k_rr |s|^3, at
+    # 45 deg (2 b - 2) / 2^1.5: b = 1.001 puts 7e-4 W in over a window 3 deg wide
+    # (a coarse sampling of the circle misses it), b = 0.95 is dissipative everywhere
+    def coefficients(b):
+        return dict(zip(keys, (-1.0, b, b, -1.0)))
+
+    assert f'{plane} drag is not dissipative' in _refused('mss_remus100', **coefficients(1.001))
+    p = vehicle.plant('mss_remus100', **coefficients(0.95))
+    assert [getattr(p, k) for k in keys] == [-1.0, 0.95, 0.95, -1.0]
