@@ -520,3 +520,26 @@ def test_at_and_below_the_minimum_schedule_speed_either_way_the_fins_act_as_at_i
     assert (slow.rudder, slow.stern_plane) == (at_minimum.rudder, at_minimum.stern_plane)
     astern = _cmd(level, q_d, nu=(-0.6,) + nu[1:])       # beyond it astern: reversed fins
     assert astern.rudder * at_minimum.rudder < 0.0
+
+
+@pytest.mark.parametrize('field, value, problems', [
+    ('max_surge_force', 0.0, ['max_surge_force must be > 0']),
+    ('min_schedule_speed', 0.0, ['min_schedule_speed must be > 0']),
+    ('schedule_speed', 0.0, ['schedule_speed must be > 0']),
+    ('max_reference_rate', 0.0, ['max_reference_rate must be > 0']),
+    ('max_reference_interval', 0.0, ['max_reference_interval must be > 0']),
+    ('max_pitch_command', 0.0, ['max_pitch_command must be in (0, pi/2) rad']),
+    ('max_pitch_command', 0.5 * math.pi, ['max_pitch_command must be in (0, pi/2) rad']),
+    ('kd_yaw', math.inf, ['kd_yaw must be finite (got inf)']),
+    ('ki_surge', -1.0, ['ki_surge must be >= 0 (got -1.0)']),
+])
+def test_each_gain_rule_gives_its_reason_at_its_bound(field, value, problems):
+    assert dataclasses.replace(AutopilotGains(), **{field: value}).validate() == problems
+
+
+def test_small_positive_limits_and_speeds_are_valid_gains():
+    g = dataclasses.replace(AutopilotGains(), max_surge_force=0.5, min_schedule_speed=0.1,
+                            schedule_speed=0.8, max_reference_rate=0.01,
+                            max_reference_interval=0.05, max_pitch_command=1e-3)
+    assert g.validate() == []
+    assert Autopilot(g).gains is g
