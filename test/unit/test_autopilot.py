@@ -543,3 +543,33 @@ def test_small_positive_limits_and_speeds_are_valid_gains():
                             max_reference_interval=0.05, max_pitch_command=1e-3)
     assert g.validate() == []
     assert Autopilot(g).gains is g
+
+
+def test_invalid_gains_are_refused_with_every_reason():
+    g = dataclasses.replace(AutopilotGains(), kp_pitch=-1.0, max_surge_force=0.0)
+    with pytest.raises(ValueError) as refused:
+        Autopilot(g)
+    assert str(refused.value) == ('invalid autopilot gains: kp_pitch must be >= 0 (got -1.0); '
+                                  'max_surge_force must be > 0')
+
+
+def test_the_surge_feedforward_is_the_linear_and_quadratic_drag_at_the_set_point():
+    p = vehicle.remus100(X_u=-5.0)                 # a linear drag too (Prestero has none)
+    q = quaternion.IDENTITY
+    for u_d in (1.2, -0.4):
+        nu = (u_d, 0.0, 0.0, 0.0, 0.0)             # on the set-point: no PI action yet
+        c = Autopilot(BARE, p).update(q, nu, q, u_d, DT)
+        assert c.thrust == pytest.approx(-(p.X_u + p.X_uu * abs(u_d)) * u_d, rel=1e-12)
+        plain = dataclasses.replace(BARE, surge_feedforward=False)
+        assert Autopilot(plain, p).update(q, nu, q, u_d, DT).thrust == 0.0
+
+
+def test_the_restoring_compensation_has_every_cg_and_cb_term():
+    p = vehicle.remus100(x_g=0.01, x_b=0.003, z_b=-0.002, max_fin_angle=math.radians(60.0))
+    g = AutopilotGains(trim_feedforward=False)
+    for theta in (0.3, -0.5):
+        q = quaternion.from_yaw_pitch(0.2, theta)
+        c = Autopilot(g, p).update(q, NU, q, U, DT)
+        expected = ((p.z_g * p.weight - p.z_b * p.buoyancy) * math.sin(theta)
+                    + (p.x_g * p.weight - p.x_b * p.buoyancy) * math.cos(theta))
+        assert _moments(c, params=p)[0] == pytest.approx(expected, rel=1e-9)
