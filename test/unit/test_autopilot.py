@@ -573,3 +573,23 @@ def test_the_restoring_compensation_has_every_cg_and_cb_term():
         expected = ((p.z_g * p.weight - p.z_b * p.buoyancy) * math.sin(theta)
                     + (p.x_g * p.weight - p.x_b * p.buoyancy) * math.cos(theta))
         assert _moments(c, params=p)[0] == pytest.approx(expected, rel=1e-9)
+
+
+@pytest.mark.parametrize('changes', [
+    {'z_g': 0.0, 'x_g': 0.01},                      # the CG ahead of the CB only
+    {'z_g': 0.004, 'weight': 250.0, 'buoyancy': 250.0},   # z_g W = 1 N m exactly
+], ids=['cg-ahead', 'one-newton-metre'])
+def test_the_restoring_compensation_applies_to_any_restoring_moment(changes):
+    p = vehicle.remus100(**changes)
+    g = AutopilotGains(trim_feedforward=False)
+    theta = 0.3
+    q = quaternion.from_yaw_pitch(0.0, theta)
+    c = Autopilot(g, p).update(q, NU, q, U, DT)
+    expected = (p.z_g * p.weight * math.sin(theta) + p.x_g * p.weight * math.cos(theta))
+    assert expected != 0.0
+    assert _moments(c, params=p)[0] == pytest.approx(expected, rel=1e-9)
+
+
+def test_an_autopilot_without_arguments_has_the_default_gains_and_plant():
+    ap = Autopilot()
+    assert ap.gains == AutopilotGains() and ap.params == vehicle.VehicleParameters()
