@@ -8,11 +8,10 @@ when it changes in time; ``'none'``: no velocity at all.
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
-
 from quatlos_ros.guidance import quaternion
 from quatlos_ros.sim import AUVSimulator
 from quatlos_ros.sim.missions import _velocity_feedback
+from scipy.spatial.transform import Rotation
 
 CURRENT = (0.2, -0.3, 0.1)      # NED m/s: every component non-zero
 
