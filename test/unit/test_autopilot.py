@@ -593,3 +593,16 @@ def test_the_restoring_compensation_applies_to_any_restoring_moment(changes):
 def test_an_autopilot_without_arguments_has_the_default_gains_and_plant():
     ap = Autopilot()
     assert ap.gains == AutopilotGains() and ap.params == vehicle.VehicleParameters()
+
+
+def test_control_before_the_first_set_point_gives_no_reference_rate_from_it():
+    """The simulator runs the autopilot before any command arrives: no rate from that."""
+    a, b = quaternion.from_yaw_pitch(0.0, 0.0), quaternion.from_yaw_pitch(0.01, 0.0)
+    ap = Autopilot(BARE)
+    _run_for(ap, a, a, 0.1)
+    ap.set_reference(b)
+    assert ap.reference_rate == (0.0, 0.0)
+    ap.reset()
+    _run_for(ap, a, a, 0.1)
+    ap.set_reference(b)
+    assert ap.reference_rate == (0.0, 0.0)

@@ -172,6 +172,8 @@ def test_simulator_accepts_any_positive_rate_and_array_shape_of_the_right_size()
 
 @pytest.mark.parametrize('kwargs, message', [
     ({'physics_rate': -5.0}, 'physics_rate must be a finite rate > 0 Hz, got -5.0'),
+    ({'physics_rate': 'fast'}, "physics_rate must be a finite rate > 0 Hz, got 'fast'"),
+    ({'physics_rate': None}, 'physics_rate must be a finite rate > 0 Hz, got None'),
     ({'current_ned': (0.0, 1.0)}, 'current_ned must be 3 finite numbers'),
     ({'current_ned': ('north', 'east', 'down')}, 'current_ned must be 3 numbers'),
     ({'initial_state': [object()] * 10}, 'initial_state [x, y, z, theta, psi, u, v, w, q, r] '
