@@ -51,6 +51,16 @@ def test_simulator_advance_counts_physics_steps_and_time():
     assert sim.steps == 51
 
 
+def test_before_any_step_the_actuators_and_their_command_are_the_trim():
+    sim = AUVSimulator(initial_state=vehicle.initial_state(u=1.5))
+    trim = vehicle.trim_actuators(sim.params, sim.state)
+    assert sim.actuators == trim and sim.actuator_command == trim
+    assert AUVSimulator().gains == AutopilotGains()
+    with pytest.raises(ValueError) as refused:
+        sim.step(-1)
+    assert str(refused.value) == 'n must be >= 0 physics steps, got -1'
+
+
 def test_simulator_rejects_bad_commands_and_keeps_the_last_one():
     sim = AUVSimulator()
     good = quaternion.from_yaw_pitch(0.3, 0.1)
