@@ -606,3 +606,33 @@ def test_control_before_the_first_set_point_gives_no_reference_rate_from_it():
     _run_for(ap, a, a, 0.1)
     ap.set_reference(b)
     assert ap.reference_rate == (0.0, 0.0)
+
+
+def test_the_reference_rate_takes_the_short_way_whatever_the_sign_of_the_set_point():
+    # heading about 180 deg and pitched 40 deg: every component of the quaternions counts
+    a = quaternion.from_yaw_pitch(3.1, 0.7)
+    b = quaternion.from_yaw_pitch(3.1 + 0.01, 0.7 + 0.004)
+    rate = _two_set_points(a, b).reference_rate
+    flipped = _two_set_points(a, tuple(-c for c in b)).reference_rate
+    assert rate == pytest.approx(flipped, rel=1e-12, abs=1e-15)
+    assert rate[0] == pytest.approx(0.04, rel=1e-3)             # theta' = 0.004 rad / 0.1 s
+    assert rate[1] == pytest.approx(0.1 * math.cos(0.702), rel=1e-3)
+
+
+@pytest.mark.parametrize('yaw_rate, taken', [(0.45, True), (0.7, False)])
+def test_a_set_point_rate_up_to_max_reference_rate_is_taken_and_above_it_is_a_jump(
+        yaw_rate, taken):
+    a = quaternion.from_yaw_pitch(0.0, 0.0)
+    b = quaternion.from_yaw_pitch(yaw_rate * 0.1, 0.0)          # 0.1 s later
+    r_d = _two_set_points(a, b).reference_rate[1]
+    assert r_d == (pytest.approx(yaw_rate, rel=1e-3) if taken else 0.0)
+
+
+def test_set_points_exactly_max_reference_interval_apart_still_give_a_rate():
+    a, b = quaternion.from_yaw_pitch(0.0, 0.0), quaternion.from_yaw_pitch(0.1, 0.0)
+    ap = Autopilot(BARE)
+    ap.set_reference(a)
+    for _ in range(4):                                          # 4 x 0.25 s = 1 s exactly
+        ap.update(a, NU, a, U, 0.25)
+    ap.set_reference(b)
+    assert ap.reference_rate[1] == pytest.approx(0.1, rel=1e-3)
