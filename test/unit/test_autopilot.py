@@ -636,3 +636,26 @@ def test_set_points_exactly_max_reference_interval_apart_still_give_a_rate():
         ap.update(a, NU, a, U, 0.25)
     ap.set_reference(b)
     assert ap.reference_rate[1] == pytest.approx(0.1, rel=1e-3)
+
+
+def test_a_set_point_turning_through_180_deg_gives_the_rate_of_its_turn():
+    # heading 179.9 deg, then 180.1 deg: the canonical quaternions (w >= 0) lie on opposite
+    # sides, (0.001, 0, 0, 1) and (0.001, 0, 0, -1) nearly, their product q_base . q_d < 0
+    a = quaternion.from_yaw_pitch(math.pi - 0.002, 0.0)
+    b = quaternion.from_yaw_pitch(-math.pi + 0.002, 0.0)
+    assert a[3] * b[3] < 0.0 < a[0] * b[0]
+    assert _two_set_points(a, b).reference_rate[1] == pytest.approx(0.04, rel=1e-6)
+
+
+def test_a_set_point_rate_of_exactly_max_reference_rate_is_taken():
+    a, b = quaternion.from_yaw_pitch(0.0, 0.0), quaternion.from_yaw_pitch(0.03, 0.0)
+    r_d = _two_set_points(a, b).reference_rate[1]                  # 0.3 rad/s, no pitch rate
+    at_limit = dataclasses.replace(BARE, max_reference_rate=abs(r_d))
+    assert _two_set_points(a, b, at_limit).reference_rate == (0.0, r_d)
+
+
+def test_set_points_half_a_turn_apart_give_a_starboard_rate_when_the_limit_allows():
+    # q_base . q_d = 0 exactly: the short way is taken as +1, as in the attitude error
+    wide = dataclasses.replace(BARE, max_reference_rate=100.0)
+    rate = _two_set_points(quaternion.IDENTITY, (0.0, 0.0, 0.0, 1.0), wide).reference_rate
+    assert rate == (0.0, pytest.approx(2.0 / 0.1, rel=1e-9))
