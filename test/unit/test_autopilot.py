@@ -659,3 +659,28 @@ def test_set_points_half_a_turn_apart_give_a_starboard_rate_when_the_limit_allow
     wide = dataclasses.replace(BARE, max_reference_rate=100.0)
     rate = _two_set_points(quaternion.IDENTITY, (0.0, 0.0, 0.0, 1.0), wide).reference_rate
     assert rate == (0.0, pytest.approx(2.0 / 0.1, rel=1e-9))
+
+
+def test_a_plant_without_fins_gets_centred_fin_commands():
+    p = vehicle.remus100(Y_uudr=0.0, N_uudr=0.0, Z_uuds=0.0, M_uuds=0.0)
+    attitude = quaternion.from_yaw_pitch(0.3, 0.2)
+    c = Autopilot(BARE, p).update(attitude, NU, quaternion.from_yaw_pitch(-0.2, -0.1), U, DT)
+    assert (c.rudder, c.stern_plane) == (0.0, 0.0)
+
+
+def test_straight_up_the_restoring_compensation_has_no_cosine_term():
+    # nose straight up: sin(theta) rounds to 1 or just above, cos(theta) is taken as 0
+    p = vehicle.remus100(x_g=0.01, max_fin_angle=math.radians(80.0))
+    up = (math.sqrt(0.5), 0.0, math.sqrt(0.5), 0.0)
+    c = Autopilot(AutopilotGains(trim_feedforward=False), p).update(up, NU, up, U, DT)
+    bgz = p.z_g * p.weight - p.z_b * p.buoyancy
+    assert _moments(c, params=p)[0] == pytest.approx(bgz, rel=1e-9)
+
+
+def test_thrust_held_at_its_limit_by_the_feedforward_does_not_integrate_a_small_error_into_it():
+    p = vehicle.remus100()
+    q = quaternion.IDENTITY
+    ap = Autopilot(BARE, p)
+    for _ in range(20):                 # 0.5 m/s slow, the drag at 3 m/s beyond the limit
+        c = ap.update(q, (2.5, 0.0, 0.0, 0.0, 0.0), q, 3.0, DT)
+    assert c.thrust == p.max_thrust and ap.surge_integral == 0.0
