@@ -684,3 +684,34 @@ def test_thrust_held_at_its_limit_by_the_feedforward_does_not_integrate_a_small_
     for _ in range(20):                 # 0.5 m/s slow, the drag at 3 m/s beyond the limit
         c = ap.update(q, (2.5, 0.0, 0.0, 0.0, 0.0), q, 3.0, DT)
     assert c.thrust == p.max_thrust and ap.surge_integral == 0.0
+
+
+@pytest.mark.parametrize('u', [0.5, 0.2, -0.3])
+def test_at_and_below_the_minimum_schedule_speed_the_moment_per_rad_is_held(u):
+    level = quaternion.IDENTITY
+    c = _cmd(level, quaternion.from_yaw_pitch(0.01, 0.0), nu=(u, 0.0, 0.0, 0.0, 0.0), surge=u)
+    # the fins scheduled as at 0.5 m/s ahead: the moment there is kp times the error
+    assert _moments(c, u=0.5)[1] == pytest.approx(BARE.kp_yaw * 0.01, rel=1e-4)
+
+
+def test_a_reference_rate_holds_through_exactly_two_intervals_and_ends_after():
+    a, b = quaternion.from_yaw_pitch(0.0, 0.0), quaternion.from_yaw_pitch(0.05, 0.0)
+    ap = Autopilot(BARE)
+    ap.set_reference(a)
+    for _ in range(2):
+        ap.update(a, NU, a, U, 0.25)                    # 0.5 s between the set-points
+    ap.set_reference(b)
+    rate = ap.reference_rate
+    for _ in range(4):
+        ap.update(b, NU, b, U, 0.25)                    # 1 s: exactly two intervals
+    assert ap.reference_rate == rate and rate[1] > 0.0
+    ap.update(b, NU, b, U, 0.25)
+    assert ap.reference_rate == (0.0, 0.0)
+
+
+def test_a_pitched_yaw_error_just_short_of_half_a_turn_is_taken_the_short_way():
+    for theta in (0.5, -0.7):
+        q = quaternion.from_yaw_pitch(math.radians(5.0), theta)
+        port = _cmd(q, quaternion.from_yaw_pitch(math.radians(5.0 - 175.0), theta))
+        starboard = _cmd(q, quaternion.from_yaw_pitch(math.radians(5.0 + 175.0), theta))
+        assert _moments(port)[1] < 0.0 < _moments(starboard)[1]
