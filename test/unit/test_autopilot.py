@@ -438,3 +438,280 @@ def test_the_simulator_feeds_each_command_to_the_reference_rate():
     assert checked.autopilot.reference_rate[1] == pytest.approx(0.2, rel=1e-4)
     checked.reset()
     assert checked.autopilot.reference_rate == (0.0, 0.0)
+
+
+# ------------------------------------------------------------------ limits, both signs
+
+
+def test_mirrored_yaw_errors_and_rates_give_mirrored_rudders_at_any_pitch():
+    for psi in (0.0, 1.0, -2.5):
+        for theta in (0.0, 0.4, -0.6):
+            attitude = quaternion.from_yaw_pitch(psi, theta)
+            for delta, r in ((0.05, 0.02), (0.3, -0.1), (0.01, 0.0)):
+                port = _cmd(attitude, quaternion.from_yaw_pitch(psi - delta, theta),
+                            nu=(U, 0.0, 0.0, 0.0, -r))
+                starboard = _cmd(attitude, quaternion.from_yaw_pitch(psi + delta, theta),
+                                 nu=(U, 0.0, 0.0, 0.0, r))
+                assert starboard.rudder == pytest.approx(-port.rudder, rel=1e-9, abs=1e-15)
+                assert starboard.rudder != 0.0
+                assert starboard.stern_plane == pytest.approx(port.stern_plane, abs=1e-12)
+
+
+@pytest.mark.parametrize('sign', [1.0, -1.0], ids=['ahead', 'astern'])
+def test_thrust_saturated_either_way_integrates_only_the_error_that_leads_out(sign):
+    p = vehicle.remus100()
+    q = quaternion.IDENTITY
+    steps = 50
+    # driven into the limit by its error: the integrator holds
+    ap = Autopilot(BARE, p)
+    for _ in range(steps):
+        c = ap.update(q, (0.0, 0.0, 0.0, 0.0, 0.0), q, sign * 10.0, DT)
+    limit = p.max_thrust if sign > 0 else -p.max_reverse_thrust
+    assert c.thrust == limit and ap.saturated.thrust
+    assert ap.surge_integral == 0.0
+    # held in the limit by the drag feed-forward at 3 m/s, 0.2 m/s faster than asked:
+    # the error points out of the limit and is integrated
+    ap = Autopilot(BARE, p)
+    nu = (sign * 3.2, 0.0, 0.0, 0.0, 0.0)
+    for _ in range(steps):
+        c = ap.update(q, nu, q, sign * 3.0, DT)
+    assert c.thrust == limit and ap.saturated.thrust
+    assert ap.surge_integral == pytest.approx(-sign * 0.2 * DT * steps, rel=1e-9)
+
+
+@pytest.mark.parametrize('sign', [1.0, -1.0], ids=['nose-up', 'nose-down'])
+def test_stern_plane_saturated_either_way_integrates_only_the_error_that_leads_out(sign):
+    p = vehicle.remus100()
+    level = quaternion.IDENTITY
+    steps = 50
+    # a pitch error beyond the fins: saturated, the integrator holds
+    ap = Autopilot(BARE, p)
+    for _ in range(steps):
+        c = ap.update(level, NU, quaternion.from_yaw_pitch(0.0, sign * 0.6), U, DT)
+    assert c.stern_plane == -sign * p.max_fin_angle and ap.saturated.stern_plane
+    assert ap.pitch_integral == 0.0
+    # a small error the other way, the fins saturated by the rate damping of a fast
+    # pitch rate: that error is integrated, 2 vec(q_d)_y per second
+    ap = Autopilot(BARE, p)
+    q_d = quaternion.from_yaw_pitch(0.0, -sign * 0.01)
+    for _ in range(steps):
+        c = ap.update(level, (U, 0.0, 0.0, -sign * 2.0, 0.0), q_d, U, DT)
+    assert c.stern_plane == -sign * p.max_fin_angle and ap.saturated.stern_plane
+    assert ap.pitch_integral == pytest.approx(2.0 * q_d[2] * DT * steps, rel=1e-9)
+
+
+def test_a_yaw_error_of_exactly_half_a_turn_is_taken_to_starboard():
+    # w_e = 0 exactly: s = +1 (MATH.md §7), e = 2 (0, 0, 1); q and -q alike
+    # (40 N m asked: the rudder at its starboard stop)
+    for q_d in ((0.0, 0.0, 0.0, 1.0), (-0.0, 0.0, 0.0, 1.0)):
+        c = _cmd(quaternion.IDENTITY, q_d)
+        assert c.rudder == pytest.approx(-vehicle.remus100().max_fin_angle)
+        assert _moments(c)[1] > 0.0
+
+
+@pytest.mark.parametrize('u', [-0.5, 0.0, 0.3])
+def test_at_and_below_the_minimum_schedule_speed_either_way_the_fins_act_as_at_it_ahead(u):
+    g = BARE
+    assert g.min_schedule_speed == 0.5
+    level = quaternion.IDENTITY
+    q_d = quaternion.from_yaw_pitch(0.02, 0.01)
+    nu = (u, 0.0, 0.0, 0.01, -0.02)
+    slow, at_minimum = _cmd(level, q_d, nu=nu, surge=u), _cmd(level, q_d, nu=(0.5,) + nu[1:])
+    assert (slow.rudder, slow.stern_plane) == (at_minimum.rudder, at_minimum.stern_plane)
+    astern = _cmd(level, q_d, nu=(-0.6,) + nu[1:])       # beyond it astern: reversed fins
+    assert astern.rudder * at_minimum.rudder < 0.0
+
+
+@pytest.mark.parametrize('field, value, problems', [
+    ('max_surge_force', 0.0, ['max_surge_force must be > 0']),
+    ('min_schedule_speed', 0.0, ['min_schedule_speed must be > 0']),
+    ('schedule_speed', 0.0, ['schedule_speed must be > 0']),
+    ('max_reference_rate', 0.0, ['max_reference_rate must be > 0']),
+    ('max_reference_interval', 0.0, ['max_reference_interval must be > 0']),
+    ('max_pitch_command', 0.0, ['max_pitch_command must be in (0, pi/2) rad']),
+    ('max_pitch_command', 0.5 * math.pi, ['max_pitch_command must be in (0, pi/2) rad']),
+    ('kd_yaw', math.inf, ['kd_yaw must be finite (got inf)']),
+    ('ki_surge', -1.0, ['ki_surge must be >= 0 (got -1.0)']),
+])
+def test_each_gain_rule_gives_its_reason_at_its_bound(field, value, problems):
+    assert dataclasses.replace(AutopilotGains(), **{field: value}).validate() == problems
+
+
+def test_small_positive_limits_and_speeds_are_valid_gains():
+    g = dataclasses.replace(AutopilotGains(), max_surge_force=0.5, min_schedule_speed=0.1,
+                            schedule_speed=0.8, max_reference_rate=0.01,
+                            max_reference_interval=0.05, max_pitch_command=1e-3)
+    assert g.validate() == []
+    assert Autopilot(g).gains is g
+
+
+def test_invalid_gains_are_refused_with_every_reason():
+    g = dataclasses.replace(AutopilotGains(), kp_pitch=-1.0, max_surge_force=0.0)
+    with pytest.raises(ValueError) as refused:
+        Autopilot(g)
+    assert str(refused.value) == ('invalid autopilot gains: kp_pitch must be >= 0 (got -1.0); '
+                                  'max_surge_force must be > 0')
+
+
+def test_the_surge_feedforward_is_the_linear_and_quadratic_drag_at_the_set_point():
+    p = vehicle.remus100(X_u=-5.0)                 # a linear drag too (Prestero has none)
+    q = quaternion.IDENTITY
+    for u_d in (1.2, -0.4):
+        nu = (u_d, 0.0, 0.0, 0.0, 0.0)             # on the set-point: no PI action yet
+        c = Autopilot(BARE, p).update(q, nu, q, u_d, DT)
+        assert c.thrust == pytest.approx(-(p.X_u + p.X_uu * abs(u_d)) * u_d, rel=1e-12)
+        plain = dataclasses.replace(BARE, surge_feedforward=False)
+        assert Autopilot(plain, p).update(q, nu, q, u_d, DT).thrust == 0.0
+
+
+def test_the_restoring_compensation_has_every_cg_and_cb_term():
+    p = vehicle.remus100(x_g=0.01, x_b=0.003, z_b=-0.002, max_fin_angle=math.radians(60.0))
+    g = AutopilotGains(trim_feedforward=False)
+    for theta in (0.3, -0.5):
+        q = quaternion.from_yaw_pitch(0.2, theta)
+        c = Autopilot(g, p).update(q, NU, q, U, DT)
+        expected = ((p.z_g * p.weight - p.z_b * p.buoyancy) * math.sin(theta)
+                    + (p.x_g * p.weight - p.x_b * p.buoyancy) * math.cos(theta))
+        assert _moments(c, params=p)[0] == pytest.approx(expected, rel=1e-9)
+
+
+@pytest.mark.parametrize('changes', [
+    {'z_g': 0.0, 'x_g': 0.01},                      # the CG ahead of the CB only
+    {'z_g': 0.004, 'weight': 250.0, 'buoyancy': 250.0},   # z_g W = 1 N m exactly
+], ids=['cg-ahead', 'one-newton-metre'])
+def test_the_restoring_compensation_applies_to_any_restoring_moment(changes):
+    p = vehicle.remus100(**changes)
+    g = AutopilotGains(trim_feedforward=False)
+    theta = 0.3
+    q = quaternion.from_yaw_pitch(0.0, theta)
+    c = Autopilot(g, p).update(q, NU, q, U, DT)
+    expected = (p.z_g * p.weight * math.sin(theta) + p.x_g * p.weight * math.cos(theta))
+    assert expected != 0.0
+    assert _moments(c, params=p)[0] == pytest.approx(expected, rel=1e-9)
+
+
+def test_an_autopilot_without_arguments_has_the_default_gains_and_plant():
+    ap = Autopilot()
+    assert ap.gains == AutopilotGains() and ap.params == vehicle.VehicleParameters()
+
+
+def test_control_before_the_first_set_point_gives_no_reference_rate_from_it():
+    """The simulator runs the autopilot before any command arrives: no rate from that."""
+    a, b = quaternion.from_yaw_pitch(0.0, 0.0), quaternion.from_yaw_pitch(0.01, 0.0)
+    ap = Autopilot(BARE)
+    _run_for(ap, a, a, 0.1)
+    ap.set_reference(b)
+    assert ap.reference_rate == (0.0, 0.0)
+    ap.reset()
+    _run_for(ap, a, a, 0.1)
+    ap.set_reference(b)
+    assert ap.reference_rate == (0.0, 0.0)
+
+
+def test_the_reference_rate_takes_the_short_way_whatever_the_sign_of_the_set_point():
+    # heading about 180 deg and pitched 40 deg: every component of the quaternions counts
+    a = quaternion.from_yaw_pitch(3.1, 0.7)
+    b = quaternion.from_yaw_pitch(3.1 + 0.01, 0.7 + 0.004)
+    rate = _two_set_points(a, b).reference_rate
+    flipped = _two_set_points(a, tuple(-c for c in b)).reference_rate
+    assert rate == pytest.approx(flipped, rel=1e-12, abs=1e-15)
+    assert rate[0] == pytest.approx(0.04, rel=1e-3)             # theta' = 0.004 rad / 0.1 s
+    assert rate[1] == pytest.approx(0.1 * math.cos(0.702), rel=1e-3)
+
+
+@pytest.mark.parametrize('yaw_rate, taken', [(0.45, True), (0.7, False)])
+def test_a_set_point_rate_up_to_max_reference_rate_is_taken_and_above_it_is_a_jump(
+        yaw_rate, taken):
+    a = quaternion.from_yaw_pitch(0.0, 0.0)
+    b = quaternion.from_yaw_pitch(yaw_rate * 0.1, 0.0)          # 0.1 s later
+    r_d = _two_set_points(a, b).reference_rate[1]
+    assert r_d == (pytest.approx(yaw_rate, rel=1e-3) if taken else 0.0)
+
+
+def test_set_points_exactly_max_reference_interval_apart_still_give_a_rate():
+    a, b = quaternion.from_yaw_pitch(0.0, 0.0), quaternion.from_yaw_pitch(0.1, 0.0)
+    ap = Autopilot(BARE)
+    ap.set_reference(a)
+    for _ in range(4):                                          # 4 x 0.25 s = 1 s exactly
+        ap.update(a, NU, a, U, 0.25)
+    ap.set_reference(b)
+    assert ap.reference_rate[1] == pytest.approx(0.1, rel=1e-3)
+
+
+def test_a_set_point_turning_through_180_deg_gives_the_rate_of_its_turn():
+    # heading 179.9 deg, then 180.1 deg: the canonical quaternions (w >= 0) lie on opposite
+    # sides, (0.001, 0, 0, 1) and (0.001, 0, 0, -1) nearly, their product q_base . q_d < 0
+    a = quaternion.from_yaw_pitch(math.pi - 0.002, 0.0)
+    b = quaternion.from_yaw_pitch(-math.pi + 0.002, 0.0)
+    assert a[3] * b[3] < 0.0 < a[0] * b[0]
+    assert _two_set_points(a, b).reference_rate[1] == pytest.approx(0.04, rel=1e-6)
+
+
+def test_a_set_point_rate_of_exactly_max_reference_rate_is_taken():
+    a, b = quaternion.from_yaw_pitch(0.0, 0.0), quaternion.from_yaw_pitch(0.03, 0.0)
+    r_d = _two_set_points(a, b).reference_rate[1]                  # 0.3 rad/s, no pitch rate
+    at_limit = dataclasses.replace(BARE, max_reference_rate=abs(r_d))
+    assert _two_set_points(a, b, at_limit).reference_rate == (0.0, r_d)
+
+
+def test_set_points_half_a_turn_apart_give_a_starboard_rate_when_the_limit_allows():
+    # q_base . q_d = 0 exactly: the short way is taken as +1, as in the attitude error
+    wide = dataclasses.replace(BARE, max_reference_rate=100.0)
+    rate = _two_set_points(quaternion.IDENTITY, (0.0, 0.0, 0.0, 1.0), wide).reference_rate
+    assert rate == (0.0, pytest.approx(2.0 / 0.1, rel=1e-9))
+
+
+def test_a_plant_without_fins_gets_centred_fin_commands():
+    p = vehicle.remus100(Y_uudr=0.0, N_uudr=0.0, Z_uuds=0.0, M_uuds=0.0)
+    attitude = quaternion.from_yaw_pitch(0.3, 0.2)
+    c = Autopilot(BARE, p).update(attitude, NU, quaternion.from_yaw_pitch(-0.2, -0.1), U, DT)
+    assert (c.rudder, c.stern_plane) == (0.0, 0.0)
+
+
+def test_straight_up_the_restoring_compensation_has_no_cosine_term():
+    # nose straight up: sin(theta) rounds to 1 or just above, cos(theta) is taken as 0
+    p = vehicle.remus100(x_g=0.01, max_fin_angle=math.radians(80.0))
+    up = (math.sqrt(0.5), 0.0, math.sqrt(0.5), 0.0)
+    c = Autopilot(AutopilotGains(trim_feedforward=False), p).update(up, NU, up, U, DT)
+    bgz = p.z_g * p.weight - p.z_b * p.buoyancy
+    assert _moments(c, params=p)[0] == pytest.approx(bgz, rel=1e-9)
+
+
+def test_thrust_held_at_its_limit_by_the_feedforward_does_not_integrate_a_small_error_into_it():
+    p = vehicle.remus100()
+    q = quaternion.IDENTITY
+    ap = Autopilot(BARE, p)
+    for _ in range(20):                 # 0.5 m/s slow, the drag at 3 m/s beyond the limit
+        c = ap.update(q, (2.5, 0.0, 0.0, 0.0, 0.0), q, 3.0, DT)
+    assert c.thrust == p.max_thrust and ap.surge_integral == 0.0
+
+
+@pytest.mark.parametrize('u', [0.5, 0.2, -0.3])
+def test_at_and_below_the_minimum_schedule_speed_the_moment_per_rad_is_held(u):
+    level = quaternion.IDENTITY
+    c = _cmd(level, quaternion.from_yaw_pitch(0.01, 0.0), nu=(u, 0.0, 0.0, 0.0, 0.0), surge=u)
+    # the fins scheduled as at 0.5 m/s ahead: the moment there is kp times the error
+    assert _moments(c, u=0.5)[1] == pytest.approx(BARE.kp_yaw * 0.01, rel=1e-4)
+
+
+def test_a_reference_rate_holds_through_exactly_two_intervals_and_ends_after():
+    a, b = quaternion.from_yaw_pitch(0.0, 0.0), quaternion.from_yaw_pitch(0.05, 0.0)
+    ap = Autopilot(BARE)
+    ap.set_reference(a)
+    for _ in range(2):
+        ap.update(a, NU, a, U, 0.25)                    # 0.5 s between the set-points
+    ap.set_reference(b)
+    rate = ap.reference_rate
+    for _ in range(4):
+        ap.update(b, NU, b, U, 0.25)                    # 1 s: exactly two intervals
+    assert ap.reference_rate == rate and rate[1] > 0.0
+    ap.update(b, NU, b, U, 0.25)
+    assert ap.reference_rate == (0.0, 0.0)
+
+
+def test_a_pitched_yaw_error_just_short_of_half_a_turn_is_taken_the_short_way():
+    for theta in (0.5, -0.7):
+        q = quaternion.from_yaw_pitch(math.radians(5.0), theta)
+        port = _cmd(q, quaternion.from_yaw_pitch(math.radians(5.0 - 175.0), theta))
+        starboard = _cmd(q, quaternion.from_yaw_pitch(math.radians(5.0 + 175.0), theta))
+        assert _moments(port)[1] < 0.0 < _moments(starboard)[1]
