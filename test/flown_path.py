@@ -50,9 +50,24 @@ def pass_points(waypoints: Sequence[Sequence[float]], path: np.ndarray) -> np.nd
 
 
 def closest_approaches(positions: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Return the smallest distance (m) from the track ``positions`` to each of ``points``."""
-    positions = np.asarray(positions, dtype=float).reshape(-1, 3)
-    return np.linalg.norm(positions[None, :, :] - points[:, None, :], axis=2).min(axis=1)
+    """
+    Return the smallest distance (m) from the track ``positions`` to each of ``points``.
+
+    The track is the polyline through the samples (the vehicle moves continuously between
+    them): a probe that missed samples of a fast lockstep run (a reliable depth-10 writer
+    overwrites what a slow reader has not taken) leaves a chord, not a hole, near a corner.
+    """
+    p = np.asarray(positions, dtype=float).reshape(-1, 3)
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    if len(p) < 2:
+        return np.linalg.norm(p[None, :, :] - points[:, None, :], axis=2).min(axis=1)
+    a, d = p[:-1], p[1:] - p[:-1]
+    length2 = np.einsum('ij,ij->i', d, d)
+    rel = points[:, None, :] - a[None, :, :]                      # (M, N-1, 3)
+    t = np.einsum('mnk,nk->mn', rel, d) / np.where(length2 > 0.0, length2, 1.0)
+    t = np.clip(t, 0.0, 1.0)
+    gap = rel - t[:, :, None] * d[None, :, :]
+    return np.sqrt(np.einsum('mnk,mnk->mn', gap, gap).min(axis=1))
 
 
 class PathErrors(NamedTuple):
