@@ -193,7 +193,9 @@ def assert_followed(log, waypoints, label=''):
     t, pos = log.track()
     path = flown(waypoints)
     closest = flown_path.closest_approaches(pos, flown_path.pass_points(waypoints, path))
-    assert np.all(closest <= ACCEPTANCE_RADIUS), f'{label}: closest approaches {closest}'
+    gap = float(np.max(np.diff(t))) if len(t) > 1 else 0.0
+    assert np.all(closest <= ACCEPTANCE_RADIUS), \
+        f'{label}: closest approaches {closest} (largest gap between samples {gap:.3g} s)'
     # Steady: on the straight part of a leg, 30 m past its start (a turn has settled) and
     # short of its end by the acceptance radius (where a sharp corner's turn begins).
     e = flown_path.path_errors(pos, path)
