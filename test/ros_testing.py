@@ -102,12 +102,14 @@ def ros_arguments(namespace: Optional[str] = None,
 
 def spawn(exe: str, *ros_args: str, namespace: Optional[str] = None,
           params: Optional[Dict[str, Any]] = None,
-          env: Optional[Dict[str, str]] = None) -> subprocess.Popen:
+          env: Optional[Dict[str, str]] = None, niceness: int = 0) -> subprocess.Popen:
     """
     Start console script (or executable path) ``exe`` with ROS arguments.
 
     The process gets its own session (so its group can be killed), the loopback DDS
     environment, and stdout + stderr in a temporary log file (``proc.log_path``).
+    ``niceness`` > 0 runs it at that lower priority (vehicles running flat out in lockstep
+    below the test's own probe, which must see every sample).
     """
     path = exe if os.sep in exe else require_console_script(exe)
     argv = [path] + ros_arguments(namespace, params, ros_args)
@@ -116,7 +118,8 @@ def spawn(exe: str, *ros_args: str, namespace: Optional[str] = None,
     try:
         proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log,
                                 stderr=subprocess.STDOUT, env=env or ros_env(),
-                                start_new_session=True)
+                                start_new_session=True,
+                                preexec_fn=(lambda: os.nice(niceness)) if niceness else None)
     finally:
         log.close()
     proc.log_path = log.name

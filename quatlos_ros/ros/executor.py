@@ -100,7 +100,12 @@ class _Collection:
             raise
 
     def wait(self, timeout_ns: int) -> None:
-        """Add every entity again (rcl clears the ones not ready) and wait."""
+        """
+        Add every entity again (rcl clears the ones not ready) and wait.
+
+        ``InvalidHandle`` when an entity's destruction was requested meanwhile (from
+        another thread: this thread's own requests mark the collection stale first).
+        """
         ws = self.wait_set
         ws.clear_entities()
         for sub in self.subscriptions:
@@ -129,7 +134,27 @@ class LeanExecutor(Executor):
         """Create the executor for ``context`` (the default context if None)."""
         super().__init__(context=context)
         self._collection: Optional[_Collection] = None
+        self._stale = True                       # collect the entities before the next wait
         self._spinner: Optional[int] = None      # the thread that waits (it owns the set)
+
+    # rclpy calls these when the entities change: a node creates or destroys one (wake), a
+    # node comes or goes. The collection is then stale before the next wait: a destroyed
+    # entity must not be added to it again.
+
+    def wake(self) -> None:
+        """Wake the executor because an entity was created or destroyed."""
+        self._stale = True
+        super().wake()
+
+    def add_node(self, node: Any) -> bool:
+        """Add a node whose callbacks this executor runs."""
+        self._stale = True
+        return super().add_node(node)
+
+    def remove_node(self, node: Any) -> None:
+        """Stop running the callbacks of ``node``."""
+        self._stale = True
+        super().remove_node(node)
 
     # --------------------------------------------------------------- spinning
 
@@ -152,14 +177,21 @@ class LeanExecutor(Executor):
             return
         self._spinner = threading.get_ident()
         self._resume_tasks()
+        if self._stale:
+            self._drop_collection()
         collection = self._collection
         if collection is None:
             with self._shutdown_lock:     # not while shutdown() destroys the guards
                 if self._is_shutdown:
                     return
+                self._stale = False
                 collection = self._collection = _Collection(self)
         timeout = timeout_sec.timeout if isinstance(timeout_sec, TimeoutObject) else timeout_sec
-        collection.wait(timeout_sec_to_nsec(timeout))
+        try:
+            collection.wait(timeout_sec_to_nsec(timeout))
+        except InvalidHandle:
+            self._drop_collection()       # destroyed from another thread: collect again
+            return
         if self._is_shutdown:
             return
         if not self._context.ok():

@@ -28,6 +28,7 @@ from std_srvs.srv import Trigger  # noqa: E402
 
 from quatlos_ros.ros import runtime  # noqa: E402, I100
 from quatlos_ros.ros.executor import LeanExecutor  # noqa: E402
+from ros_testing import publish_once  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -155,6 +156,21 @@ def test_a_destroyed_subscription_is_no_longer_called_and_is_destroyed(setup):
     for _ in range(20):
         executor.spin_once(timeout_sec=0.01)
     assert got == [1]
+
+
+def test_entities_created_and_destroyed_between_spins_never_break_the_wait(setup):
+    # publish_once's pattern: a publisher (with rclpy's default QoS event handlers, which
+    # are waitables) created, used and destroyed between waits, many times over.
+    executor, a, b = setup
+    got = []
+    b.create_subscription(Int32, 'churn', lambda m: got.append(m.data), RELIABLE)
+    for i in range(5):
+        assert publish_once(a, 'churn', Int32(data=i), linger=0.05, spin=executor)
+        assert spin_until(executor, lambda: len(got) == i + 1), got
+        timer = a.create_timer(0.01, lambda: None)
+        executor.spin_once(timeout_sec=0.01)
+        a.destroy_timer(timer)
+    assert got == list(range(5))
 
 
 def test_a_coroutine_callback_awaiting_a_service_finishes(setup):

@@ -26,13 +26,13 @@ rclpy = pytest.importorskip('rclpy')
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402, I100 (after importorskip)
 from nav_msgs.msg import Odometry  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
 
 import flown_path  # noqa: E402, I100
 from quatlos_ros.guidance import GuidanceConfig  # noqa: E402, I100
 from quatlos_ros.ros import conversions  # noqa: E402
+from quatlos_ros.ros.executor import LeanExecutor  # noqa: E402
 import ros_testing  # noqa: E402, I100
 from ros_testing import publish_once, read_log, readme_path_message  # noqa: E402
 from ros_testing import readme_waypoints, wait_for  # noqa: E402
@@ -42,6 +42,7 @@ STEADY_ALONG_TRACK = 30.0        # m into a leg (about 4 lookaheads: a 90 deg tu
 STEADY_LIMIT = 0.5               # m, the vehicle issue's steady |y_e| (and |z_e|) bound
 LOCKSTEP_PARAMS = {'lockstep': True, 'lockstep_timeout': 1.0, 'publish_clock': False}
 MISSION_WALL_TIMEOUT = 90.0
+VEHICLE_NICENESS = 5
 SIM_TIME_LIMIT = 400.0           # s of simulation time for the README mission
 
 # A second mission for the two-vehicle test: west, then south (far from the first).
@@ -54,7 +55,7 @@ def graph():
     context = rclpy.Context()
     rclpy.init(context=context)
     node = rclpy.create_node('multiprocess_probe', context=context)
-    executor = SingleThreadedExecutor(context=context)
+    executor = LeanExecutor(context=context)     # the nodes' own: less work per sample
     executor.add_node(node)
     try:
         yield node, executor
@@ -118,8 +119,12 @@ def flown(waypoints):
 def start_vehicle(procs, namespace=None, extra_sim_params=None):  # noqa: F811
     """Start guidance_node + simulator_node (lockstep) for one vehicle."""
     sim_params = dict(LOCKSTEP_PARAMS, **(extra_sim_params or {}))
-    procs.spawn('guidance_node', namespace=namespace)
-    procs.spawn('simulator_node', namespace=namespace, params=sim_params)
+    # Below the probe's priority: two lockstep vehicles flat out on two cores could
+    # otherwise starve it, and a reliable depth-10 writer overwrites what it has not taken
+    # (one run lost 58.7 s of a vehicle's odometry).
+    procs.spawn('guidance_node', namespace=namespace, niceness=VEHICLE_NICENESS)
+    procs.spawn('simulator_node', namespace=namespace, params=sim_params,
+                niceness=VEHICLE_NICENESS)
 
 
 def wait_for_vehicle(node, executor, procs, prefix=''):  # noqa: F811
