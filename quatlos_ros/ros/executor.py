@@ -16,17 +16,19 @@ message:
 - a ``Task`` and a coroutine per callback.
 
 Here the entities are collected, their handles entered and the wait set sized once, and
-again only after the executor's guard condition fires, which rclpy triggers whenever a
-node of this executor creates or destroys an entity, a node is added or removed, or the
-executor is woken or shut down. Each wait re-adds the entities to the kept wait set (rcl
-clears what was not ready) and waits; each ready entity's callback runs at once, through
-rclpy's own ``_take_*`` methods (so messages, timer calls, requests and responses are
-taken exactly as rclpy takes them). A callback that awaits (a coroutine waiting on a
-future) continues as a ``Task``, resumed before each wait like rclpy's. Exceptions from
-callbacks propagate out of :meth:`spin_once`, as from rclpy's executor. Callback groups
-are not consulted: one thread runs one callback at a time whatever the group, and a
-coroutine awaiting a future does not hold its group (rclpy's executor holds it, so there a
-coroutine awaiting a client of its own mutually exclusive group never gets the answer).
+again only when they may have changed: rclpy calls the executor's ``wake`` whenever a node
+of this executor creates or destroys an entity, and ``add_node`` / ``remove_node`` (then
+the collection is stale before the next wait), and fires its guard condition for those,
+for a new task and on shutdown (then it is collected again after that wait). Each wait
+re-adds the entities to the kept wait set (rcl clears what was not ready) and waits; each
+ready entity's callback runs at once, through rclpy's own ``_take_*`` methods (so
+messages, timer calls, requests and responses are taken exactly as rclpy takes them). A
+callback that awaits (a coroutine waiting on a future) continues as a ``Task``, resumed
+before each wait like rclpy's. Exceptions from callbacks propagate out of
+:meth:`spin_once`, as from rclpy's executor. Callback groups are not consulted: one thread
+runs one callback at a time whatever the group, and a coroutine awaiting a future does not
+hold its group (rclpy's executor holds it, so there a coroutine awaiting a client of its
+own mutually exclusive group never gets the answer).
 
 Handles stay entered while the collection is kept, so an entity destroyed meanwhile is
 destroyed when the executor lets go of it: at the next wake-up (its destruction wakes
