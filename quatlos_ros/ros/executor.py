@@ -201,9 +201,10 @@ class LeanExecutor(Executor):
         ws = collection.wait_set
         guards_ready = ws.get_ready_entities('guard_condition')
         if collection.guard_pointer in guards_ready:
-            # Something changed (an entity, a node, a task, shutdown): collect again at
-            # the next wait, after this one's ready callbacks.
-            self._drop_collection()
+            # Something changed (a task, shutdown, or an entity changed by another thread):
+            # collect again before the next wait; this one's ready callbacks still run on
+            # the handles entered now.
+            self._stale = True
         # The order of rclpy's executor: waitables, then timers, subscriptions, guard
         # conditions, clients, services.
         for waitable in collection.waitables:
