@@ -15,6 +15,8 @@
     real_time_factor: 1.0       # free-running speed; 0.0 = as fast as possible
     lockstep: false             # true: wait for the desired_attitude answering each stamp
     lockstep_timeout: 1.0       # s wall; before the first answer: hold, after: last command
+    # The odometry QoS takes rclpy's overrides (read-only; the name carries the namespace),
+    # e.g. qos_overrides./odom.publisher.depth: 1000 for a recorder that must miss nothing.
     start_time: 0.0             # simulation time of the first odometry, s
     # [x, y, z, theta, psi, u, v, w, q, r]; shorter lists are padded with zeros.
     initial_state: [0.0, 0.0, 0.0]

@@ -16,7 +16,9 @@ Interface (docs/DESIGN.md, "ROS interface"; names relative, so ``__ns:=/auv1`` m
   rejected.
 - pub ``odom`` (nav_msgs/Odometry, reliable, depth 10): pose in ``world_frame`` (NED),
   twist in ``body_frame`` (FRD: u, v, w; p = 0, q, r); covariances all zeros (unknown,
-  see :mod:`quatlos_ros.ros.conversions`); stamped as described under Time. The linear
+  see :mod:`quatlos_ros.ros.conversions`); stamped as described under Time. Its depth,
+  history and reliability take rclpy's QoS overrides at start
+  (``qos_overrides./<ns>/odom.publisher.depth`` …). The linear
   twist is what ``odometry_velocity`` says (MATH.md §8.6): ``ground``, the body velocity
   over ground (a DVL in bottom lock); ``water``, relative to the water, ν − R(θ, ψ)ᵀ v_c
   (a DVL in water track: the current is unseen); ``none``, zeros (no velocity sensor: the
@@ -94,6 +96,7 @@ import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
@@ -362,8 +365,11 @@ class SimulatorNode(Node):
         # No QoS event handlers on the publishers (runtime.no_publisher_events): each is
         # one more waitable in every wait-set build of the lockstep cycle.
         qos, events = parameters.qos_default(), runtime.no_publisher_events()
-        self._odom_pub = self.create_publisher(Odometry, names.ODOM, qos,
-                                               event_callbacks=events)
+        # Odometry takes rclpy's QoS overrides (read-only parameters): a consumer that must
+        # see every sample of a flat-out lockstep run raises the depth (DESIGN.md, QoS).
+        self._odom_pub = self.create_publisher(
+            Odometry, names.ODOM, qos, event_callbacks=events,
+            qos_overriding_options=QoSOverridingOptions.with_default_policies())
         self._clock_pub = (self.create_publisher(ClockMsg, names.CLOCK, qos,
                                                  event_callbacks=events)
                            if p['publish_clock'] else None)

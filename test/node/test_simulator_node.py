@@ -20,6 +20,7 @@ from geometry_msgs.msg import QuaternionStamped  # noqa: E402, I100 (after the i
 from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
@@ -266,6 +267,22 @@ def test_invalid_start_parameters_raise(params):
                 Parameter(k, value=v) for k, v in params.items()])
     finally:
         rclpy.try_shutdown(context=context)
+
+
+def test_odometry_qos_is_overridable_at_start(harness_factory):
+    """``qos_overrides./odom.publisher.*`` (rclpy's QoS overrides) set the odometry QoS."""
+    h = harness_factory(**{'qos_overrides./odom.publisher.depth': 5000,
+                           'qos_overrides./odom.publisher.reliability': 'best_effort'})
+    assert h.sim.get_parameter('qos_overrides./odom.publisher.depth').value == 5000
+    assert h.wait(lambda: h.probe.get_publishers_info_by_topic('odom'), 5.0)
+    [info] = h.probe.get_publishers_info_by_topic('odom')
+    assert info.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+    # The default stays the documented one (reliable), and the other topics keep theirs.
+    d = harness_factory()
+    assert d.sim.get_parameter('qos_overrides./odom.publisher.depth').value == 10
+    assert {i.qos_profile.reliability
+            for i in d.probe.get_publishers_info_by_topic('sim/trajectory')} == \
+        {ReliabilityPolicy.RELIABLE}
 
 
 # ------------------------------------------------------------------------------ lockstep

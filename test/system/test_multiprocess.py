@@ -43,6 +43,13 @@ STEADY_LIMIT = 0.5               # m, the vehicle issue's steady |y_e| (and |z_e
 LOCKSTEP_PARAMS = {'lockstep': True, 'lockstep_timeout': 1.0, 'publish_clock': False}
 MISSION_WALL_TIMEOUT = 90.0
 VEHICLE_NICENESS = 5
+# The probe must see every odometry sample of vehicles running flat out. A reliable
+# writer repairs a sample lost on the way (the reader asks for it again) only while the
+# sample is in its history, and the default depth 10 is 10 lockstep cycles; the simulator
+# lets its odometry QoS be overridden (qos_overrides), so the test's vehicles keep 1,000 s
+# of simulation time, and the probe's reader as much.
+ODOM_HISTORY = 10_000
+ORACLE_PERIOD = 0.5              # s of wall time between full oracle checks near a leg's end
 SIM_TIME_LIMIT = 400.0           # s of simulation time for the README mission
 
 # A second mission for the two-vehicle test: west, then south (far from the first).
@@ -75,7 +82,7 @@ class OdomLog:
     """
 
     def __init__(self, node, topic='odom'):
-        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+        qos = QoSProfile(depth=ODOM_HISTORY, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
         self.sub = node.create_subscription(Odometry, topic, self._on_odom, qos, raw=True)
         self.raw = {}
@@ -118,7 +125,9 @@ def flown(waypoints):
 
 def start_vehicle(procs, namespace=None, extra_sim_params=None):  # noqa: F811
     """Start guidance_node + simulator_node (lockstep) for one vehicle."""
-    sim_params = dict(LOCKSTEP_PARAMS, **(extra_sim_params or {}))
+    odom = f"{namespace or ''}/odom"
+    sim_params = dict(LOCKSTEP_PARAMS, **{f'qos_overrides.{odom}.publisher.depth': ODOM_HISTORY},
+                      **(extra_sim_params or {}))
     # Below the probe's priority: two lockstep vehicles flat out on two cores could
     # otherwise starve it, and a reliable depth-10 writer overwrites what it has not taken
     # (one run lost 58.7 s of a vehicle's odometry).
@@ -166,13 +175,14 @@ def finished_check(log, waypoints):
     Return a cheap predicate: the last leg is done (or the time budget spent).
 
     Cheap on purpose: the probe must keep up with the lockstep odometry rate, so the
-    full oracle runs only once the newest sample is at the last leg's end.
+    full oracle runs only once the newest sample is at the last leg's end, and then at
+    most every ``ORACLE_PERIOD`` s of wall time.
     """
     wp = np.asarray(waypoints, dtype=float)
     d = wp[-1] - wp[-2]
     length = float(np.linalg.norm(d))
     points = flown_path.pass_points(waypoints, flown(waypoints))
-    state = {'done': False, 'checked': None}
+    state = {'done': False, 'checked': None, 'oracle_at': -ORACLE_PERIOD}
 
     def done():
         last = log.latest
@@ -186,7 +196,8 @@ def finished_check(log, waypoints):
         p = np.asarray([pos.x, pos.y, pos.z])
         near_end = (np.linalg.norm(wp[-1] - p) <= ACCEPTANCE_RADIUS
                     or np.dot(p - wp[-2], d) / length >= length - ACCEPTANCE_RADIUS)
-        if near_end:
+        if near_end and time.monotonic() - state['oracle_at'] >= ORACLE_PERIOD:
+            state['oracle_at'] = time.monotonic()
             closest = flown_path.closest_approaches(log.track()[1], points)
             state['done'] = bool(np.all(closest <= ACCEPTANCE_RADIUS))
         return state['done']
@@ -199,8 +210,10 @@ def assert_followed(log, waypoints, label=''):
     path = flown(waypoints)
     closest = flown_path.closest_approaches(pos, flown_path.pass_points(waypoints, path))
     gap = float(np.max(np.diff(t))) if len(t) > 1 else 0.0
-    assert np.all(closest <= ACCEPTANCE_RADIUS), \
-        f'{label}: closest approaches {closest} (largest gap between samples {gap:.3g} s)'
+    # Lockstep: the probe saw every sample (a lost one would be a hole in the oracle).
+    assert gap <= 0.1 + 1e-6, \
+        f'{label}: samples missing, largest gap {gap:.3g} s (closest approaches {closest})'
+    assert np.all(closest <= ACCEPTANCE_RADIUS), f'{label}: closest approaches {closest}'
     # Steady: on the straight part of a leg, 30 m past its start (a turn has settled) and
     # short of its end by the acceptance radius (where a sharp corner's turn begins).
     e = flown_path.path_errors(pos, path)
