@@ -10,8 +10,13 @@ Unit-test set-up for mutation testing (docs/mutation-testing.md); inert in norma
   from a process that has already run the suite, so a cached object built by the original
   code would otherwise stand in for the mutated one, and only the first test that built it
   would count as reaching it.
+- Under mutmut, a mutant's tests run fastest first (by the durations in mutmut's stats
+  file, in the directory mutmut runs them from). mutmut stops at the first failure, and
+  most mutants are caught by a quick unit test: run after a 7 s closed-loop test, each
+  such kill would cost the whole closed loop.
 """
 
+import json
 import os
 import sys
 
@@ -21,6 +26,23 @@ import pytest
 settings.register_profile(
     'mutation', derandomize=True, database=None, deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.differing_executors])
+
+
+#: mutmut's statistics (per-test durations), relative to the directory it runs tests in.
+MUTMUT_STATS = 'mutmut-stats.json'
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under mutmut, with a mutant active, order the tests by their measured duration."""
+    if '__mutmut_' not in os.environ.get('MUTANT_UNDER_TEST', ''):
+        return
+    try:
+        with open(MUTMUT_STATS, encoding='utf-8') as f:
+            duration = json.load(f)['duration_by_test']
+    except (OSError, ValueError, KeyError):
+        return                            # no stats: keep pytest's order
+    order = {id(item): i for i, item in enumerate(items)}
+    items.sort(key=lambda item: (duration.get(item.nodeid, float('inf')), order[id(item)]))
 
 
 @pytest.fixture(autouse=True)
