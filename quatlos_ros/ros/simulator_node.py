@@ -367,8 +367,9 @@ class SimulatorNode(Node):
         qos, events = parameters.qos_default(), runtime.no_publisher_events()
         # Odometry takes rclpy's QoS overrides (read-only parameters): a consumer that must
         # see every sample of a flat-out lockstep run raises the depth (DESIGN.md, QoS).
+        # Its own profile: rclpy writes the overrides into the object it is given.
         self._odom_pub = self.create_publisher(
-            Odometry, names.ODOM, qos, event_callbacks=events,
+            Odometry, names.ODOM, parameters.qos_default(), event_callbacks=events,
             qos_overriding_options=QoSOverridingOptions.with_default_policies())
         self._clock_pub = (self.create_publisher(ClockMsg, names.CLOCK, qos,
                                                  event_callbacks=events)

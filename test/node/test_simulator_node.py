@@ -277,12 +277,18 @@ def test_odometry_qos_is_overridable_at_start(harness_factory):
     assert h.wait(lambda: h.probe.get_publishers_info_by_topic('odom'), 5.0)
     [info] = h.probe.get_publishers_info_by_topic('odom')
     assert info.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
-    # The default stays the documented one (reliable), and the other topics keep theirs.
+    # Only odometry: the node's other topics keep the default (reliable). rclpy writes the
+    # overrides into the profile object it is given, so a shared one would carry them on.
+    for topic in ('sim/trajectory', '/diagnostics'):
+        assert h.wait(lambda: h.probe.get_publishers_info_by_topic(topic), 5.0), topic
+        assert {i.qos_profile.reliability for i in
+                h.probe.get_publishers_info_by_topic(topic)} == {ReliabilityPolicy.RELIABLE}
+    assert {i.qos_profile.reliability for i in
+            h.probe.get_subscriptions_info_by_topic('desired_attitude')
+            if i.node_name == h.sim.get_name()} == {ReliabilityPolicy.RELIABLE}
+    # Without overrides the odometry QoS is the documented default.
     d = harness_factory()
     assert d.sim.get_parameter('qos_overrides./odom.publisher.depth').value == 10
-    assert {i.qos_profile.reliability
-            for i in d.probe.get_publishers_info_by_topic('sim/trajectory')} == \
-        {ReliabilityPolicy.RELIABLE}
 
 
 # ------------------------------------------------------------------------------ lockstep
