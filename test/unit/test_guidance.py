@@ -1,5 +1,6 @@
 """Tests of the Guidance object: path manager + LOS law dispatch (no ROS)."""
 
+from dataclasses import replace
 import math
 
 import numpy as np
@@ -44,6 +45,36 @@ def test_invalid_setting_is_named_in_the_reason(field, value):
     assert len(reasons) == 1 and field in reasons[0]
     with pytest.raises(ValueError, match=field):
         Guidance(cfg)
+
+
+NUMBER_BOUNDS = [
+    ('lookahead_horizontal', 0.0, 'distance > 0 m'),
+    ('lookahead_vertical', -2.0, 'distance > 0 m'),
+    ('acceptance_radius', float('nan'), 'distance > 0 m'),
+    ('lookahead_horizontal_min', 0.0, 'distance > 0 m'),
+    ('lookahead_vertical_min', float('inf'), 'distance > 0 m'),
+    ('min_speed', -0.1, 'speed >= 0 m/s'),
+    ('ilos_kappa_horizontal', -0.38, 'gain >= 0 m/s'),
+    ('ilos_kappa_vertical', float('inf'), 'gain >= 0 m/s'),
+    ('alos_gamma_horizontal', -0.006, 'gain >= 0 1/(m s)'),
+    ('alos_gamma_vertical', float('nan'), 'gain >= 0 1/(m s)'),
+    ('lookahead_horizontal_decay', -0.1, 'rate >= 0 1/m^2'),
+    ('lookahead_vertical_decay', -0.1, 'rate >= 0 1/m^2'),
+    ('turn_radius', -10.0, 'distance >= 0 m'),
+    ('command_filter_bandwidth', -1.0, 'bandwidth >= 0 rad/s'),
+    ('alos_max_estimate', 0.0, 'angle > 0 rad'),
+    ('alos_projection_margin', -0.02, 'angle > 0 rad'),
+    ('max_integration_step', 0.0, 'time > 0 s'),
+]
+
+
+@pytest.mark.parametrize('field, value, bound', NUMBER_BOUNDS,
+                         ids=[field for field, _, _ in NUMBER_BOUNDS])
+def test_a_number_out_of_range_is_refused_with_its_quantity_bound_and_unit(field, value,
+                                                                           bound):
+    # The reason guidance_node gives for refusing the parameter: one form for every number.
+    assert GuidanceConfig(**{field: value}).validate() == [
+        f'{field} must be a finite {bound}; got {value!r}']
 
 
 def test_configure_refuses_invalid_and_keeps_old_settings():
@@ -94,9 +125,11 @@ def test_step_equals_the_library_law_of_the_mode(mode):
 
 @pytest.mark.parametrize('mode', ['coupled', 'horizontal', 'vertical'])
 def test_euler_representation_matches_quaternion_up_to_rounding(mode):
+    # Unequal lookaheads: each plane law must be given its own plane's Delta.
     rng = np.random.default_rng(5)
-    gq = Guidance(GuidanceConfig(mode=mode))
-    ge = Guidance(GuidanceConfig(mode=mode, representation='euler'))
+    cfg = GuidanceConfig(mode=mode, lookahead_horizontal=7.0, lookahead_vertical=9.0)
+    gq = Guidance(cfg)
+    ge = Guidance(replace(cfg, representation='euler'))
     for g in (gq, ge):
         g.set_path(PATH, position=(0.0, 0.0, 0.0))
     for _ in range(200):
@@ -191,13 +224,15 @@ def test_anchoring_happens_once_only():
     assert g.step((1.0, 0.5, 5.0)).segment == 2
 
 
+@pytest.mark.parametrize('law', ['los', 'ilos', 'alos'])
 @pytest.mark.parametrize('mode', ['coupled', 'horizontal', 'vertical'])
-def test_step_compensates_the_measured_body_velocity(mode):
+def test_step_compensates_the_measured_body_velocity(mode, law):
     # On a level north-going path, on the line, level: the command is the compensation
-    # alone, psi_d = -beta = -atan2(v, u) and theta_d = alpha = atan2(w, u) (MATH.md §4).
+    # alone, psi_d = -beta = -atan2(v, u) and theta_d = alpha = atan2(w, u) (MATH.md §4),
+    # with every law (its estimates start at zero) and only as the settings ask.
     u, v, w = 1.5, 0.3, 0.1
-    on = Guidance(GuidanceConfig(mode=mode))
-    off = Guidance(GuidanceConfig(mode=mode, compensate_sideslip=False,
+    on = Guidance(GuidanceConfig(mode=mode, law=law))
+    off = Guidance(GuidanceConfig(mode=mode, law=law, compensate_sideslip=False,
                                   compensate_angle_of_attack=False))
     for g in (on, off):
         g.set_path([[0.0, 0.0, 5.0], [100.0, 0.0, 5.0]], position=(0.0, 0.0, 5.0))
@@ -327,11 +362,12 @@ def test_step_reports_the_path_state_with_the_command():
     assert later.switched is False and later.distance_to_go == pytest.approx(98.0)
 
 
+@pytest.mark.parametrize('law', ['los', 'ilos', 'alos'])
 @pytest.mark.parametrize('mode', ['coupled', 'horizontal', 'vertical'])
-def test_min_speed_of_the_config_applies_in_every_mode(mode):
+def test_min_speed_of_the_config_applies_in_every_mode(mode, law):
     slow = (0.5, 0.2, 0.2)                   # 0.54 m/s: compensated at 0.05, not at 1.0
-    g = Guidance(GuidanceConfig(mode=mode, min_speed=1.0))
-    plain = Guidance(GuidanceConfig(mode=mode))
+    g = Guidance(GuidanceConfig(mode=mode, law=law, min_speed=1.0))
+    plain = Guidance(GuidanceConfig(mode=mode, law=law))
     for guidance in (g, plain):
         guidance.set_path(PATH, position=(0.0, 0.0, 0.0))
     p = (30.0, 1.0, 4.0)
