@@ -48,16 +48,19 @@ lint: install
 
 # Mutation testing of the ROS-free core (docs/mutation-testing.md). Its own venv holds the
 # dependencies only, never the package, so the tests can import nothing but mutmut's mutated
-# copy (out/mutation/mutants); every run starts from a clean copy. Reports:
-# out/mutation/report.md and report.json. One module: `make mutation
-# MODULES=quatlos_ros/guidance/path.py` (several: space-separated). MUTATION_JOBS workers.
+# copy (out/mutation/mutants). Reports: out/mutation/report.md and report.json.
+# Incremental: mutmut keeps its verdicts in out/mutation/mutants and runs only the mutants
+# without one (new, in a changed function, or reached by a changed test); an interrupted run
+# resumes. MUTATION_FRESH=1 starts from a clean copy. One module, all its mutants again:
+# `make mutation MODULES=quatlos_ros/guidance/path.py` (several: space-separated).
+# MUTATION_JOBS workers.
 MVENV         ?= .venv-mutation
 MBIN          := $(MVENV)/bin
 MUTATION_DEPS := mutmut==3.10.* numpy scipy hypothesis pytest pytest-timeout
 MUTATION_JOBS ?= 1
 MODULES       ?=
-MUTANT_GLOBS  := $(if $(MODULES),$(foreach m,$(MODULES),'$(subst /,.,$(m:.py=)).*'),\
-                 'quatlos_ros.guidance.*' 'quatlos_ros.sim.*')
+MUTATION_FRESH ?=
+MUTANT_GLOBS  := $(if $(MODULES),$(foreach m,$(MODULES),'$(subst /,.,$(m:.py=)).*'))
 
 $(MVENV)/.deps: Makefile
 	$(PYTHON) -m venv $(MVENV)
@@ -68,9 +71,10 @@ $(MVENV)/.deps: Makefile
 mutation: $(MVENV)/.deps
 	@if $(MBIN)/python -m pip show --quiet quatlos_ros 2>/dev/null; then \
 	  echo "$(MVENV) has quatlos_ros installed: the tests would not see the mutants"; exit 1; fi
-	rm -rf out/mutation/mutants
+	$(if $(MUTATION_FRESH),rm -rf out/mutation/mutants)
 	@mkdir -p out/mutation
-	@echo "mutmut: $(MUTANT_GLOBS), $(MUTATION_JOBS) worker(s); log in out/mutation/mutmut.log"
+	@echo "mutmut: $(or $(MUTANT_GLOBS),every mutant without a verdict), $(MUTATION_JOBS)" \
+	  "worker(s); log in out/mutation/mutmut.log"
 	@start=$$(date +%s); \
 	nice -n 19 $(MBIN)/mutmut run --max-children $(MUTATION_JOBS) $(MUTANT_GLOBS) \
 	  > out/mutation/mutmut.log 2>&1 || { tail -c 3000 out/mutation/mutmut.log; exit 1; }; \
