@@ -13,7 +13,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_STATIC_PEERS := 127.0.0.1
 export AMENT_PREFIX_PATH := $(abspath $(VENV))$(if $(AMENT_PREFIX_PATH),:$(AMENT_PREFIX_PATH))
 
-.PHONY: venv install test test-full demo bench lint mutation clean
+.PHONY: mutation-sample venv install test test-full demo bench lint mutation clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -80,6 +80,21 @@ mutation: $(MVENV)/.deps
 	  > out/mutation/mutmut.log 2>&1 || { tail -c 3000 out/mutation/mutmut.log; exit 1; }; \
 	$(MBIN)/python mutation/report.py --wall-time $$(( $$(date +%s) - start )) \
 	  $(if $(MODULES),--modules $(MODULES))
+
+# A seeded random sample of the mutants without a verdict, run and turned into an estimate
+# of each package's score with its 95 % interval (mutation/sample.py): minutes, not the
+# hours of the rest. Needs the copy a `make mutation` made (it may have been stopped).
+MUTATION_SAMPLE ?= 150
+MUTATION_SEED   ?= 1
+mutation-sample: $(MVENV)/.deps
+	@test -d out/mutation/mutants || { echo "no out/mutation/mutants: run make mutation" \
+	  "first (stopping it once it runs mutants is fine)"; exit 1; }
+	$(MBIN)/python mutation/sample.py draw --per-package $(MUTATION_SAMPLE) \
+	  --seed $(MUTATION_SEED)
+	nice -n 19 $(MBIN)/mutmut run --max-children $(MUTATION_JOBS) \
+	  $$(cat out/mutation/sample.txt) > out/mutation/mutmut-sample.log 2>&1 \
+	  || { tail -c 3000 out/mutation/mutmut-sample.log; exit 1; }
+	$(MBIN)/python mutation/sample.py estimate
 
 clean:
 	rm -rf $(VENV) $(MVENV) build install log out *.egg-info

@@ -84,6 +84,42 @@ def _hunk(diff: str) -> str:
                      if not line.startswith(('---', '+++')))
 
 
+def _match(entries, path: str, key: str):
+    """Return the index of the equivalent entry describing mutant ``key``, or None."""
+    removed, added = _changed_lines(get_diff_for_mutant(key, path=path))
+    function = _function(key)
+    return next((i for i, e in enumerate(entries)
+                 if e['file'] == path and e['function'] == function
+                 and ' '.join(e['line'].split()) == ' '.join(removed.split())
+                 and ' '.join(e['mutated'].split()) == ' '.join(added.split())),
+                None)
+
+
+def columns(equivalents, modules=()):
+    """
+    Yield ``(file, mutant, column)`` for every mutant of the mutated files.
+
+    column: 'detected' (killed or timed out), 'equivalent', 'survived' (or any other
+    verdict that is not a kill), or None (not run yet).
+    """
+    entries = equivalents['mutant']
+    for path in sorted(str(p) for p in walk_mutatable_files()):
+        if modules and path not in modules:
+            continue
+        data = SourceFileMutationData(path=path)
+        data.load()
+        for key, code in sorted(data.exit_code_by_key.items()):
+            status = status_by_exit_code[code]
+            if status in KILLED or status in TIMEOUT:
+                yield path, key, 'detected'
+            elif status == 'not checked':
+                yield path, key, None
+            elif _match(entries, path, key) is not None:
+                yield path, key, 'equivalent'
+            else:
+                yield path, key, 'survived'
+
+
 def collect(modules, equivalents):
     """Return ``(per-module rows, survivors, stale equivalents)``."""
     entries = equivalents['mutant']
@@ -110,14 +146,7 @@ def collect(modules, equivalents):
             if status == 'not checked':
                 counts['not_checked'] += 1
                 continue
-            diff = get_diff_for_mutant(key, path=path)
-            removed, added = _changed_lines(diff)
-            function = _function(key)
-            match = next((i for i, e in enumerate(entries)
-                          if e['file'] == path and e['function'] == function
-                          and ' '.join(e['line'].split()) == ' '.join(removed.split())
-                          and ' '.join(e['mutated'].split()) == ' '.join(added.split())),
-                         None)
+            match = _match(entries, path, key)
             if match is not None:
                 used[match] = True
                 counts['equivalent'] += 1
@@ -128,8 +157,8 @@ def collect(modules, equivalents):
                 counts['other'] += 1
             span = data.source_span_by_key.get(key)
             survivors.append({'file': path, 'line': span.start_line if span else None,
-                              'function': function, 'status': status, 'mutant': key,
-                              'diff': _hunk(diff)})
+                              'function': _function(key), 'status': status, 'mutant': key,
+                              'diff': _hunk(get_diff_for_mutant(key, path=path))})
         detected = counts['killed'] + counts['timeout']
         judged = counts['generated'] - counts['equivalent'] - counts['not_checked']
         counts['score'] = round(100.0 * detected / judged, 1) if judged else None
