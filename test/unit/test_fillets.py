@@ -231,6 +231,19 @@ def test_a_vehicle_that_misses_the_corner_still_switches():
     assert segments[0] == 0 and segments[-1] == 2
 
 
+@pytest.mark.parametrize('corner', [math.pi / 2.0, -math.pi / 3.0, 0.4])
+def test_the_fillet_begins_on_its_entry_point_itself(corner):
+    """MATH.md §9.4: the arc starts where (p - T_in) . u_h >= 0; its boundary belongs to it."""
+    manager = PathManager(3.0, turn_radius=10.0)
+    manager.set_path(_corner(corner))
+    row = manager._geometry.fillets.rows[1]
+    entry = (row[COL['tix']], row[COL['tiy']], row[COL['tiz']])
+    before = np.subtract(entry, (1e-3 * row[COL['ax']], 1e-3 * row[COL['ay']], 0.0))
+    assert not manager.update(before).turning
+    progress = manager.update(entry)
+    assert progress.turning and progress.segment == 1 and progress.switched
+
+
 @pytest.mark.parametrize('end', [(0.0, 0.0, 5.0), (0.0, 0.1, 5.0), (0.0, -1e-9, 5.0)])
 def test_reversed_legs_keep_a_sharp_corner_that_switches_along_the_track(end):
     manager = PathManager(3.0, turn_radius=10.0)

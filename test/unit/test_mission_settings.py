@@ -462,7 +462,8 @@ def test_settings_refuse_each_invalid_field_by_name(group, name, value):
 
 
 def test_physics_rate_must_be_a_whole_multiple_of_the_guidance_rate():
-    with pytest.raises(ValueError, match='physics_rate.*whole multiple.*guidance_rate'):
+    with pytest.raises(ValueError, match=r'^VehicleSetup\.physics_rate \(50\.0 Hz\) must be a '
+                       r'whole multiple of RunSettings\.guidance_rate \(7\.0 Hz\)$'):
         MissionSpec(LINE, vehicle=VehicleSetup(physics_rate=50.0),
                     run=RunSettings(guidance_rate=7.0))
 

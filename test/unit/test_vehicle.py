@@ -355,7 +355,8 @@ def test_strip_crossflow_stays_finite_when_the_yaw_rate_is_vanishingly_small(r, 
 
 
 @pytest.mark.parametrize('name', PLANTS)
-@pytest.mark.parametrize('current', [(0.0, 0.0, 0.0), (0.3, -0.2, 0.1)])
+@pytest.mark.parametrize('current', [(0.0, 0.0, 0.0), (0.3, -0.2, 0.1), (1.0, 0.0, 0.0),
+                                     (0.0, 0.0, -1.0)])
 def test_derivative_is_prestero_force_sums_term_by_term(name, current):
     # every restoring term, off-centre CG, both plants (MSS: no added-mass Coriolis)
     p = vehicle.plant(name, buoyancy=vehicle.plant(name).weight + 3.0, x_g=0.01, z_b=-0.002)

@@ -199,14 +199,12 @@ def test_prestero_combined_coefficients_put_the_fins_at_x_fin_minus_0_638():
 # ------------------------------------------------------------------------ the MSS plant
 
 
-def _mss_remus100_m(s, thrust, rudder_fossen, stern):
+def _mss_remus100_m_terms():
     """
-    Independent transcription of MSS ``CRAFT/AUV/models/remus100.m``, 5-DOF (p = phi = 0).
+    Return the fixed terms of MSS ``remus100.m`` as it computes them (see below).
 
-    Its formulas as it writes them: spheroid rigid body about the CO (H' M H), Lamb's added
-    mass with ``C_A`` zeroed, ``Dmtrx`` with the faded surge term, ``forceLiftDrag`` in
-    alpha, the 21-strip ``crossFlowDrag`` with ``cylinderDrag``'s C_d(Re), fin forces on
-    ``U_rh^2``/``U_rv^2``. ``thrust`` is the net ``(1 - t) X_prop``; Fossen's rudder sign.
+    rho, length, dia, a, b (the spheroid's half axes), g, m (kg), z_g, m_rb (6x6 rigid
+    body about the CO), mass (m_rb + Lamb's added mass, 6x6).
     """
     rho, length, dia = 1026.0, 1.6, 0.19
     a, b = 1.0096 * length / 2.0, 1.0096 * dia / 2.0
@@ -228,6 +226,23 @@ def _mss_remus100_m(s, thrust, rudder_fossen, stern):
     i_a = kp * 0.2 * m_a0 * (a * a + b * b)
     mass = m_rb + np.diag([m_a0 * al / (2 - al), m_a0 * be / (2 - be), m_a0 * be / (2 - be),
                            0.3 * 0.4 * m_a0 * b * b, i_a, i_a])
+    return {'rho': rho, 'length': length, 'dia': dia, 'a': a, 'b': b, 'g': g, 'm': m,
+            'z_g': z_g, 'm_rb': m_rb, 'mass': mass}
+
+
+def _mss_remus100_m(s, thrust, rudder_fossen, stern):
+    """
+    Independent transcription of MSS ``CRAFT/AUV/models/remus100.m``, 5-DOF (p = phi = 0).
+
+    Its formulas as it writes them: spheroid rigid body about the CO (H' M H), Lamb's added
+    mass with ``C_A`` zeroed, ``Dmtrx`` with the faded surge term, ``forceLiftDrag`` in
+    alpha, the 21-strip ``crossFlowDrag`` with ``cylinderDrag``'s C_d(Re), fin forces on
+    ``U_rh^2``/``U_rv^2``. ``thrust`` is the net ``(1 - t) X_prop``; Fossen's rudder sign.
+    """
+    t = _mss_remus100_m_terms()
+    rho, length, dia, a, b = t['rho'], t['length'], t['dia'], t['a'], t['b']
+    g, m, z_g, m_rb, mass = t['g'], t['m'], t['z_g'], t['m_rb'], t['mass']
+    skew = (lambda v: np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]]))
     th, psi, u, v, w, q, r = s[3:]
     nu = np.array([u, v, w, 0.0, q, r])
     n1 = m_rb[:3, :3] @ nu[:3] + m_rb[:3, 3:] @ nu[3:]
@@ -272,6 +287,63 @@ def _mss_remus100_m(s, thrust, rudder_fossen, stern):
     return np.array([math.cos(psi) * uh - math.sin(psi) * v, math.sin(psi) * uh
                      + math.cos(psi) * v, math.cos(th) * w - math.sin(th) * u, q,
                      r / math.cos(th), *nu_dot])
+
+
+def test_mss_plant_coefficients_are_the_terms_remus100_m_computes():
+    """
+    Every coefficient of the MSS plant is the term ``remus100.m`` computes, mapped.
+
+    Against the transcription's own matrices and formulas: weight and buoyancy, the rigid
+    body and added mass (diagonal of M), ``Dmtrx``'s time constants and pitch damping,
+    ``forceLiftDrag`` linearised at alpha = 0, the fins at x = -a, the subcritical strip
+    cross-flow of ``crossFlowDrag`` / ``cylinderDrag`` over 21 strips of L/20, and the
+    actuator limits of the header: fins +-20 deg, the Wageningen B3 propeller at 1525 rpm.
+    """
+    p = vehicle.mss_remus100()
+    t = _mss_remus100_m_terms()
+    rho, length, dia, a, b = t['rho'], t['length'], t['dia'], t['a'], t['b']
+    m_rb, mass, weight = t['m_rb'], t['mass'], t['m'] * t['g']
+    exact = pytest.approx
+    assert (p.rho, p.length, p.diameter, p.x_g, p.z_g) == (rho, length, dia, 0.0, t['z_g'])
+    assert p.weight == exact(weight, rel=1e-12) and p.buoyancy == exact(weight, rel=1e-12)
+    assert p.gravity == exact(t['g'], rel=1e-12)
+    assert p.I_yy == exact(m_rb[4, 4], rel=1e-12) and p.I_zz == exact(m_rb[5, 5], rel=1e-12)
+    added = np.diag(mass - m_rb)
+    assert (p.X_udot, p.Y_vdot, p.Z_wdot) == exact(tuple(-added[:3]), rel=1e-12)
+    assert (p.M_qdot, p.N_rdot) == exact(tuple(-added[4:]), rel=1e-12)
+    # Dmtrx: T2 = T3 = 20 s, T6 = 1 s, pitch zeta5 = 0.8 of w5 = sqrt(W z_g / M55)
+    w5 = math.sqrt(weight * t['z_g'] / mass[4, 4])
+    damping = (-mass[1, 1] / 20.0, -mass[2, 2] / 20.0, -mass[5, 5])
+    assert (p.Y_v, p.Z_w, p.N_r) == exact(damping, rel=1e-12)
+    assert p.M_q == exact(-mass[4, 4] * 2.0 * 0.8 * w5, rel=1e-12)
+    area = 0.7 * length * dia
+    cd_0 = 0.42 * math.pi * b * b / area
+    aspect = dia * dia / area
+    cl_alpha = math.pi * aspect / (1.0 + math.sqrt(1.0 + (aspect / 2.0) ** 2))
+    assert p.X_uu == exact(-0.5 * rho * area * cd_0, rel=1e-12)
+    assert p.Z_uw == exact(-0.5 * rho * area * (cl_alpha + cd_0), rel=1e-12)
+    rudder, stern = 0.5 * rho * 2 * 0.00665 * 0.5, 0.5 * rho * 2 * 0.00665 * 0.7
+    assert (p.Y_uudr, p.N_uudr, p.X_uudrdr) == exact((rudder, -a * rudder, -rudder), rel=1e-12)
+    assert (p.Z_uuds, p.M_uuds, p.X_uudsds) == exact((-stern, -a * stern, -stern), rel=1e-12)
+    assert p.x_fin == exact(-a, rel=1e-12)
+    # subcritical cross-flow: C_d 1.21 (cylinderDrag's plateau, 1.2077-1.2117 below
+    # Re 2e5) times kappa(L/D) interpolated between 0.62 (L/D 5) and 0.68 (L/D 10)
+    kappa = float(np.interp(length / dia, [5.0, 10.0], [0.62, 0.68]))
+    assert p.crossflow_coefficient == exact(0.5 * 1025.0 * dia * 1.21 * kappa, rel=1e-12)
+    assert p.crossflow_half_length == exact(21 * length / 20 / 2, rel=1e-12)
+    # the header's limits; the propeller: KT(J) of the B3 line through (0, 0.4566) and
+    # (0.6632, 0.1798), J = 0.944 U / (n D) at U = 2.5 m/s, 1525 rpm, thrust deduction 0.1
+    n, d_prop = 1525.0 / 60.0, 0.14
+
+    def kt(j):
+        return 0.4566 - (0.4566 - 0.1798) * j / 0.6632
+    forward = 0.9 * rho * d_prop ** 4 * kt(0.944 * 2.5 / (n * d_prop)) * n * n
+    assert p.max_fin_angle == exact(math.radians(20.0), rel=1e-12)
+    assert p.fin_rate == exact(math.radians(30.0), rel=1e-12)
+    assert p.max_thrust == exact(forward, rel=1e-12) == exact(41.2, abs=0.05)
+    assert p.max_reverse_thrust == exact(0.9 * rho * d_prop ** 4 * kt(0.0) * n * n, rel=1e-12)
+    assert (p.rpm_reference, p.thrust_reference) == exact((1525.0, forward), rel=1e-12)
+    assert p.thrust_time_constant == 0.5
 
 
 def _rk4_final(f, s, seconds, dt):
