@@ -217,6 +217,36 @@ def test_zero_gain_and_zero_estimates_give_exactly_the_plain_law(
         position, wp_from, wp_to, d_h, d_v, velocity, attitude)
 
 
+@settings(max_examples=200, deadline=None)
+@given(_point, _point, _point, _lookahead, _lookahead, st.floats(0.01, 2.0),
+       st.floats(0.01, 2.0), st.booleans(), st.floats(-1.5, 1.5))
+def test_a_gain_without_an_integral_state_gives_exactly_the_plain_law(
+        position, wp_from, wp_to, d_h, d_v, k_h, k_v, moving, pitch):
+    """The integral states default to zero: kappa alone (a first step) adds nothing."""
+    if math.dist(wp_from, wp_to) < 1e-3:
+        return
+    velocity = (1.4, -0.2, 0.1) if moving else None
+    attitude = quat.from_yaw_pitch(0.4, pitch)
+    assert los.coupled_ilos(position, wp_from, wp_to, d_h, d_v, velocity, attitude,
+                            kappa_h=k_h, kappa_v=k_v) == \
+        los.coupled(position, wp_from, wp_to, d_h, d_v, velocity, attitude)
+    assert los.horizontal(position, wp_from, wp_to, d_h, velocity, kappa=k_h) == \
+        los.horizontal(position, wp_from, wp_to, d_h, velocity)
+    assert los.vertical(position, wp_from, wp_to, d_v, velocity, kappa=k_v) == \
+        los.vertical(position, wp_from, wp_to, d_v, velocity)
+    assert los.euler_coupled(position, wp_from, wp_to, d_h, d_v, velocity, attitude,
+                             kappa_h=k_h, kappa_v=k_v) == \
+        los.euler_coupled(position, wp_from, wp_to, d_h, d_v, velocity, attitude)
+    for euler_plane, d in ((los.euler_horizontal, d_h), (los.euler_vertical, d_v)):
+        plain = euler_plane(position, wp_from, wp_to, d, velocity)
+        assert euler_plane(position, wp_from, wp_to, d, velocity, kappa=k_h) == plain
+    # and a state with no gain (kappa = 0 by default) adds nothing either
+    assert los.euler_horizontal(position, wp_from, wp_to, d_h, velocity, y_int=k_h) == \
+        los.euler_horizontal(position, wp_from, wp_to, d_h, velocity)
+    assert los.euler_vertical(position, wp_from, wp_to, d_v, velocity, z_int=k_v) == \
+        los.euler_vertical(position, wp_from, wp_to, d_v, velocity)
+
+
 _LEVEL_SEGMENT = ((0.0, 0.0, 10.0), (100.0, 0.0, 10.0))
 
 
