@@ -231,6 +231,19 @@ def test_a_vehicle_that_misses_the_corner_still_switches():
     assert segments[0] == 0 and segments[-1] == 2
 
 
+@pytest.mark.parametrize('corners', [10, 11, 13])
+def test_each_reduced_fillet_is_reported_up_to_ten_and_the_rest_counted(corners):
+    """A zigzag of 4 m legs under a 10 m turn radius: every corner's fillet is reduced."""
+    points = [[4.0 * i, 2.0 * (i % 2), 5.0] for i in range(corners + 2)]
+    manager = PathManager(1.0, turn_radius=10.0)
+    warnings = manager.set_path(points, position=points[0])
+    reduced = [w for w in warnings if 'fillet radius reduced' in w]
+    assert len(reduced) == min(corners, 10)
+    rest = [w for w in warnings if w.endswith('more fillet(s) with a reduced radius')]
+    assert rest == ([f'{corners - 10} more fillet(s) with a reduced radius']
+                    if corners > 10 else [])
+
+
 @pytest.mark.parametrize('corner', [math.pi / 2.0, -math.pi / 3.0, 0.4])
 def test_the_fillet_begins_on_its_entry_point_itself(corner):
     """MATH.md §9.4: the arc starts where (p - T_in) . u_h >= 0; its boundary belongs to it."""

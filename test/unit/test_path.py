@@ -958,3 +958,14 @@ def test_a_rejection_crosses_a_process_boundary_with_its_reason_and_message():
     assert copy.reason == raised.value.reason == 'acceptance_radius_too_large'
     assert str(copy) == str(raised.value)
     assert 'segment 0' in str(copy)
+
+
+@pytest.mark.parametrize('depth', [5.0, 9.0, -3.0])
+def test_past_the_end_a_planar_path_measures_along_its_last_leg_horizontally(depth):
+    """Complete, planar: the along-track distance is the horizontal one, whatever the depth."""
+    manager = PathManager(3.0, planar=True)
+    manager.set_path([[0.0, 0.0, 5.0], [30.0, 40.0, 5.0]], position=[0.0, 0.0, 5.0])
+    assert manager.update([30.0, 40.0, 5.0]).state is PathState.COMPLETE
+    progress = manager.update([36.0, 48.0, depth])          # 10 m past the end, 3-4-5
+    assert progress.state is PathState.COMPLETE
+    assert progress.along_track_error == pytest.approx(60.0, abs=1e-12)
