@@ -519,14 +519,11 @@ class _Fleet:
                             np.where(psi <= -math.pi, psi + 2.0 * math.pi, psi))
         self.s = s
         self.act = a1
-        # attitude q_z(psi) ⊗ q_y(theta), w >= 0 (quaternion.from_yaw_pitch)
+        # attitude q_z(psi) ⊗ q_y(theta) (quaternion.from_yaw_pitch); w = cp ct > 0 as it
+        # is: psi in (-pi, pi] and |theta| < pi/2 (the plant's bound) halve to cosines > 0
         half = 0.5 * s[3:5]
         (ct, cp), (st, sp) = np.cos(half), np.sin(half)
-        att = np.array((cp * ct, -sp * st, cp * st, sp * ct))
-        negative = att[0] < 0.0
-        if negative.any():
-            att[:, negative] *= -1.0
-        self.att = att
+        self.att = np.array((cp * ct, -sp * st, cp * st, sp * ct))
         self.steps += 1
 
     # ------------------------------------------------------------------ the results
@@ -552,16 +549,14 @@ class _Fleet:
         share = wall / n
         results = []
         for i, spec in enumerate(self.specs):
+            # rows per sample: _Record.result reshapes them; its scalars are read flat
             record = self.records[i]
-            record.states = states[i].reshape(-1)
-            record.attitudes = attitudes[i].reshape(-1)
-            record.taus = taus[i].reshape(-1)
+            record.states, record.attitudes, record.taus = states[i], attitudes[i], taus[i]
             if guided and len(guided[0][i]):
                 q, x_e, y_e, z_e, los, segment, to_go = (field[i] for field in guided)
-                record.desired = q.reshape(-1)
-                record.los_points = los.reshape(-1)
+                record.desired, record.los_points = q, los
                 record.estimates = np.tile(DriftEstimate(), len(q))
-                record.scalars = np.column_stack((y_e, z_e, x_e, segment, to_go)).reshape(-1)
+                record.scalars = np.column_stack((y_e, z_e, x_e, segment, to_go)).ravel()
             results.append(record.result(spec, self.prepared[i], self.last_step[i],
                                          self.completion[i], share, self.final_limits[i]))
         return results
