@@ -506,3 +506,118 @@ def test_the_fleet_autopilot_is_the_scalar_autopilot_column_by_column(plant, gai
             assert fleet.pitch_integral[j] == _close(ap.pitch_integral)
             assert fleet.surge_integral[j] == _close(ap.surge_integral)
             assert (fleet.q_ref[j], fleet.r_ref[j]) == _close(ap.reference_rate)
+
+
+# ---------------------------------------------------------------------------------------
+# The physics step's bounds: pitch inside +-max_pitch, yaw in (-pi, pi]
+
+CLIMB = [[0.0, 0.0, 30.0], [20.0, 0.0, 0.0]]         # steeper than the pitch limits, up
+
+
+def test_vehicles_on_both_pitch_bounds_beside_one_inside_them_fly_as_serial():
+    # one group on a plant bounded at 0.3 rad: a climb and a dive held on the bound (the
+    # outward pitch rate zeroed, the inward one kept) while the third flies inside it
+    bounded = vehicle.remus100(max_pitch=0.3)
+    specs = [_mission(CLIMB, 20.0, setup=VehicleSetup(params=bounded)),
+             _mission(DIVE, 20.0, setup=VehicleSetup(params=bounded)),
+             _mission([[0.0, 0.0, 2.0], [30.0, 0.0, 2.0], [30.0, 25.0, 2.0]], 20.0,
+                      setup=VehicleSetup(params=bounded))]
+    serial = _same_as_serial(specs)
+    pitch = [np.arcsin(np.clip(2.0 * (r.attitude[:, 0] * r.attitude[:, 2]
+                                      - r.attitude[:, 1] * r.attitude[:, 3]), -1.0, 1.0))
+             for r in serial]
+    assert pitch[0].max() == pytest.approx(0.3) and pitch[1].min() == pytest.approx(-0.3)
+    assert serial[0].pitch_limit_count > 0 and serial[1].pitch_limit_count > 0
+    assert serial[2].pitch_limit_count == 0
+
+
+def _one_step(params, state, stern_plane=None):
+    """
+    Return a one-vehicle fleet after one physics step from ``state``, its attitude held.
+
+    The stern plane starts at ``stern_plane`` rad if given, else trimmed.
+    """
+    spec = MissionSpec(L_PATH, guidance=_g(),
+                       vehicle=VehicleSetup(params=params, initial_state=state),
+                       run=RunSettings(max_duration=1.0))
+    fleet = _Fleet([spec])
+    if stern_plane is not None:
+        fleet.act[2, 0] = stern_plane
+    fleet._command(fleet.att.copy())
+    fleet._physics_step()
+    return fleet
+
+
+def test_a_pitch_landing_exactly_on_its_bound_keeps_its_rate_and_counts_no_limit():
+    # the bound is |theta| > max_pitch (vehicle._stepper): a step that ends exactly on
+    # +-max_pitch is inside it; on a plant bounded a little lower the same step is held
+    for sign in (1.0, -1.0):
+        state = (0.0, 0.0, 5.0, 0.2 * sign, 0.0, 1.5, 0.0, 0.0, 0.3 * sign, 0.0)
+        free = _one_step(vehicle.remus100(max_pitch=1.0), state)
+        theta, q = float(free.s[3, 0]), float(free.s[8, 0])
+        assert abs(theta) > 0.2 and q * sign > 0.0                  # outward, still
+        on = _one_step(vehicle.remus100(max_pitch=abs(theta)), state)
+        np.testing.assert_array_equal(on.s, free.s)
+        assert on.limits[0] == 0
+        below = _one_step(vehicle.remus100(max_pitch=abs(theta) - 1e-6), state)
+        assert below.s[3, 0] == sign * (abs(theta) - 1e-6) and below.s[8, 0] == 0.0
+        assert below.limits[0] == 1
+
+
+def test_a_pitch_carried_past_its_bound_as_its_rate_turns_inward_keeps_that_rate():
+    # the stern plane hard over against an outward pitch rate that reverses within the
+    # step: the step ends beyond the bound (held there) with a rate already inward (kept)
+    for sign in (1.0, -1.0):
+        fin = sign * _REMUS.max_fin_angle                       # M_uuds < 0: nose inward
+        state = (0.0, 0.0, 5.0, 0.2 * sign, 0.0, 1.5, 0.0, 0.0, 0.0, 0.0)
+        turn = float(_one_step(_REMUS, state, fin).s[8, 0])      # the rate a step adds
+        assert turn * sign < 0.0
+        state = state[:8] + (-0.75 * turn, 0.0)
+        free = _one_step(_REMUS, state, fin)
+        theta, q = float(free.s[3, 0]), float(free.s[8, 0])
+        assert abs(theta) > 0.2 and q * sign < 0.0                  # beyond, turned
+        bound = 0.5 * (abs(theta) + 0.2)
+        held = _one_step(vehicle.remus100(max_pitch=bound), state, fin)
+        assert held.s[3, 0] == sign * bound and held.limits[0] == 1
+        assert held.s[8, 0] == q
+
+
+def test_turns_across_a_heading_of_pi_both_ways_wrap_the_yaw_as_serial():
+    # headings 3.0 and -3.0 rad turning onto legs at -2.99 and 2.99 rad: the yaw crosses
+    # +pi upwards and -pi downwards, beside a vehicle of the same group that does not
+    specs = [_mission([[0.0, 0.0, 2.0], [-40.0, -6.0, 2.0]], 12.0, setup=_start(0, 0, 2, 3.0)),
+             _mission([[0.0, 0.0, 2.0], [-40.0, 6.0, 2.0]], 12.0, setup=_start(0, 0, 2, -3.0)),
+             _mission(L_PATH, 12.0)]
+    serial = _same_as_serial(specs)
+    for result, start in zip(serial[:2], (3.0, -3.0)):
+        w, z = result.attitude[:, 0], result.attitude[:, 3]
+        yaw = 2.0 * np.arctan2(z, w)                                # zero roll, w > 0
+        assert np.all(w > 0.0) and np.all(np.abs(yaw) <= math.pi)
+        assert yaw[0] == pytest.approx(start) and yaw[-1] * start < 0.0   # crossed pi
+
+
+def test_a_yaw_held_exactly_on_pi_stays_and_minus_pi_wraps_to_pi():
+    # (-pi, pi] as vehicle._stepper: holding its heading exactly (no sway, no yaw rate, the
+    # set-point its own attitude) a vehicle keeps psi = pi; psi = -pi, where an integration
+    # may land (an initial state is wrapped first), becomes pi
+    level = (0.0, 0.0, 5.0, 0.0, math.pi, 1.5, 0.0, 0.0, 0.0, 0.0)
+    spec = MissionSpec(L_PATH, guidance=_g(), vehicle=VehicleSetup(initial_state=level),
+                       run=RunSettings(max_duration=1.0))
+    fleet = _Fleet([spec, spec])
+    fleet.s[4, 1] = -math.pi
+    fleet.att[:, 1] = quaternion.from_yaw_pitch(-math.pi, 0.0)
+    fleet._command(fleet.att.copy())
+    for _ in range(3):
+        fleet._physics_step()
+        assert fleet.s[4].tolist() == [math.pi, math.pi]
+    np.testing.assert_allclose(fleet.s[:, 1], fleet.s[:, 0], rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(fleet.att[:, 1], fleet.att[:, 0], rtol=0.0, atol=1e-12)
+
+
+def test_a_group_shares_its_wall_clock_time_evenly_among_its_vehicles():
+    specs = [_mission(L_PATH, 2.0), _mission(L_PATH, 3.0), _mission(L_PATH[:2], 2.0)]
+    started = time.perf_counter()
+    results = run_fleet(specs)
+    elapsed = time.perf_counter() - started
+    assert len({r.wall_time for r in results}) == 1
+    assert 0.0 < sum(r.wall_time for r in results) <= elapsed
