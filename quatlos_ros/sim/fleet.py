@@ -77,10 +77,10 @@ _COLUMNS = (
     'law_group', 'max_updates', 'stop_on_complete',
     # which vehicle each column is
     'ids')
-#: The (rows, N) arrays: state, attitude, actuators, current, set-point (and its
-#: previous samples), attitude-error rows, segment start, end and unit direction.
-_BLOCKS = ('s', 'att', 'act', 'current', 'ref', 'base', 'error_rows', 'wp_a', 'wp_b',
-           'wp_u')
+#: The (rows, N) arrays: state, attitude, actuators, current, set-point and the one before
+#: it, segment start, end and unit direction. (What _command derives from the set-points,
+#: the attitude-error rows among it, is written after each compaction: not compacted.)
+_BLOCKS = ('s', 'att', 'act', 'current', 'ref', 'base', 'wp_a', 'wp_b', 'wp_u')
 _BOOL = frozenset(('clipped', 'has_ref', 'has_base', 'rate_ff', 'vector', 'complete',
                    'completed', 'stop', 'stop_on_complete'))
 _INT = frozenset(('limits', 'segment', 'last', 'law_group', 'max_updates', 'ids'))
@@ -141,11 +141,11 @@ class _Fleet:
         self.act_high[0, 0] = p.max_thrust
         self.fin_gain = np.array([[p.M_uuds], [p.N_uudr]])  # moment per u|u| rad (pitch, yaw)
         self.fin_less = not self.fin_gain.all()     # a plant without a fin: no fin command
-        self.restoring = False
         columns: Dict[str, list] = {name: [] for name in _COLUMNS}
-        blocks: Dict[str, list] = {name: [] for name in _BLOCKS}
+        blocks: Dict[str, list] = {name: [] for name in ('s', 'att', 'act', 'current')}
         self.autopilots, self.schedules, self.prepared, self.records = [], [], [], []
-        self.sensed, self.tables = [], []
+        self.sensed = []
+        self.tables: Dict[int, np.ndarray] = {}     # segment tables of the vectorised tier
         law_groups: Dict[Tuple, int] = {}
         for i, spec in enumerate(specs):
             setup, run = spec.vehicle, spec.run
@@ -155,38 +155,25 @@ class _Fleet:
             blocks['att'].append(vehicle.attitude_quaternion(s0))
             blocks['act'].append(tuple(vehicle.trim_actuators(p, s0)))
             blocks['current'].append(setup.current_ned)
-            blocks['ref'].append((1.0, 0.0, 0.0, 0.0))
-            blocks['base'].append((1.0, 0.0, 0.0, 0.0))
-            blocks['error_rows'].append((0.0,) * 12)
             ap = Autopilot(setup.gains, p)
             self.autopilots.append(ap)
-            self.restoring |= ap._restoring
             g = setup.gains
             u_d = run.surge_speed
             prepared = _prepare(spec, s0[:3])
             self.prepared.append(prepared)
             self.records.append(_Record())
             vector = vectorised_guidance(spec)
-            table = None
-            wp_a = wp_b = wp_u = (0.0, 0.0, 0.0)
-            path = {'segment': 0, 'last': 0, 'radius': 0.0, 'length': 0.0, 'rest': 0.0,
-                    'x1': 0.0}
+            path = {}       # a per-vehicle column's path columns are never read
             if vector:
                 cfg = spec.guidance
-                manager = PathManager(cfg.acceptance_radius, cfg.end_behavior)
+                # the segment table and the start segment only (the end behaviour is ours)
+                manager = PathManager(cfg.acceptance_radius)
                 manager.set_path(spec.waypoints, s0[:3],
                                  start_from_current_position=cfg.start_from_current_position,
                                  select_by_projection=cfg.select_segment_by_projection)
-                table = manager.segment_table
-                k = manager.segment
-                row = table[k]
-                wp_a, wp_b, wp_u = tuple(row[0:3]), tuple(row[3:6]), tuple(row[6:9])
-                path = {'segment': k, 'last': len(table) - 1, 'radius': cfg.acceptance_radius,
-                        'length': row[9], 'rest': row[13], 'x1': row[16]}
-            self.tables.append(table)
-            blocks['wp_a'].append(wp_a)
-            blocks['wp_b'].append(wp_b)
-            blocks['wp_u'].append(wp_u)
+                table = self.tables[i] = manager.segment_table
+                path = {'segment': manager.segment, 'last': len(table) - 1,
+                        'radius': cfg.acceptance_radius}
             constants = {
                 'kp_pitch': g.kp_pitch, 'kd_pitch': ap._kd_pitch, 'ki_pitch': g.ki_pitch,
                 'm_trim': ap._m_trim, 'bgz': ap._bgz, 'bgx': ap._bgx, 'kp_yaw': g.kp_yaw,
@@ -215,13 +202,21 @@ class _Fleet:
         for name in _COLUMNS:
             kind = bool if name in _BOOL else int if name in _INT else float
             setattr(self, name, np.array(columns[name], dtype=kind))
-        for name in _BLOCKS:
+        for name in blocks:
             setattr(self, name, np.array(blocks[name], dtype=float).T.copy())
+        n = len(specs)
+        # set-points (none yet: has_ref) and segments (_load_segment, vectorised columns)
+        self.ref, self.base = np.zeros((4, n)), np.zeros((4, n))
+        self.wp_a, self.wp_b, self.wp_u = np.zeros((3, n)), np.zeros((3, n)), np.zeros((3, n))
+        for c in np.flatnonzero(self.vector).tolist():
+            self._load_segment(c)
+        self.restoring = any(ap._restoring for ap in self.autopilots)
         self.scheduled = any(s is not None for s in self.schedules)
         self.still_water = not self.scheduled and not self.current.any()
         self.completion: List[Optional[float]] = [None] * len(specs)
-        self.last_step = [0] * len(specs)
-        self.final_limits = [0] * len(specs)
+        # per vehicle as it finishes: its last guidance step and its pitch-limit count
+        self.last_step: Dict[int, int] = {}
+        self.final_limits: Dict[int, int] = {}
         self.samples: List[Tuple[np.ndarray, ...]] = []     # (ids, s, att, act) per step
         self.guided: List[Tuple[np.ndarray, ...]] = []      # the vectorised guidance's
         self._partition()
@@ -241,6 +236,12 @@ class _Fleet:
         values = np.unique(groups).tolist()
         self.law_columns = [(self.law_settings[g], slice(None) if len(values) == 1
                              else np.flatnonzero(groups == g)) for g in values]
+
+    def _load_segment(self, c: int) -> None:
+        """Take column ``c``'s active segment from its table (PathManager.update's row)."""
+        row = self.tables[int(self.ids[c])][self.segment[c]]
+        self.wp_a[:, c], self.wp_b[:, c], self.wp_u[:, c] = row[0:3], row[3:6], row[6:9]
+        self.length[c], self.rest[c], self.x1[c] = row[9], row[13], row[16]
 
     # ------------------------------------------------------------------ the loop
 
@@ -325,10 +326,8 @@ class _Fleet:
                     following[j] = False
                     continue
                 self.segment[c] += 1
-                row = self.tables[int(self.ids[c])][self.segment[c]]
-                self.wp_a[:, c], self.wp_b[:, c], self.wp_u[:, c] = row[0:3], row[3:6], row[6:9]
-                self.length[c], self.rest[c], self.x1[c] = row[9], row[13], row[16]
-                a[:, j], u[:, j] = row[0:3], row[6:9]
+                self._load_segment(c)
+                a[:, j], u[:, j] = self.wp_a[:, c], self.wp_u[:, c]
         complete = ~following
         to_go = np.where(complete, 0.0, np.maximum(self.x1[cols] - along, 0.0)
                          + self.rest[cols])
@@ -388,7 +387,8 @@ class _Fleet:
         self.has_ref = self.has_ref | new
         self.ref_elapsed = np.where(new, 0.0, self.ref_elapsed)
         h = self.ref_interval
-        ok = new & self.rate_ff & self.has_base & (h > 0.0) & (h <= self.max_interval)
+        # (a base is taken only after a physics step: with has_base, h > 0)
+        ok = new & self.rate_ff & self.has_base & (h <= self.max_interval)
         # omega_d = 2 vec(q_base* ⊗ q_d) / h, the short way round (MATH.md (7.21))
         bw, bx, by, bz = base
         dw, dx, dy, dz = q_desired
@@ -411,7 +411,7 @@ class _Fleet:
         self.q_ref_used = np.where(clipped, 0.0, self.q_ref)   # the clipped pitch holds
         dw, dx, dy, dz = d
         # e_w = q . d, e_y = q . (d_y, d_z, -d_w, -d_x), e_z = q . (d_z, -d_y, d_x, -d_w)
-        self.error_rows = np.array((dw, dx, dy, dz, dy, dz, -dw, -dx, dz, -dy, dx, -dw))
+        self.error_rows = np.array(((dw, dx, dy, dz), (dy, dz, -dw, -dx), (dz, -dy, dx, -dw)))
         self.two_interval = 2.0 * self.ref_interval
 
     def _autopilot(self) -> np.ndarray:
@@ -426,7 +426,7 @@ class _Fleet:
             self.r_ref = np.where(expired, 0.0, self.r_ref)
             self.q_ref_used = np.where(self.clipped, 0.0, self.q_ref)
         att = self.att
-        e_w, e_y, e_z = (self.error_rows.reshape(3, 4, -1) * att).sum(axis=1)
+        e_w, e_y, e_z = (self.error_rows * att).sum(axis=1)
         k = np.where(e_w >= 0.0, 2.0, -2.0)
         e_pitch = k * e_y
         # fin effectiveness u|u| and rate-gain speed (held at min_schedule_speed and below)
@@ -453,7 +453,7 @@ class _Fleet:
         np.minimum(np.maximum(moments, -lim, out=moments), lim, out=moments)
         out = np.empty((3, u.size))
         if self.fin_less:
-            with np.errstate(divide='ignore', invalid='ignore'):
+            with np.errstate(invalid='ignore'):     # 0 / 0 only: clipped to a 0 limit
                 fins = np.where(b != 0.0, moments / b, 0.0)
         else:
             fins = moments / b
