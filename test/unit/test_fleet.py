@@ -226,6 +226,18 @@ def test_guidance_beyond_plain_los_runs_per_vehicle(change):
     assert not vectorised_guidance(replace(spec, guidance=replace(spec.guidance, **change)))
 
 
+def test_the_fleet_vectorises_the_guidance_of_exactly_the_missions_named_vectorisable():
+    # one group: plain LOS vectorised beside the per-vehicle tier (ILOS, fillets, water)
+    specs = [_mission(L_PATH, 5.0), _mission(L_PATH, 5.0, _g(law='ilos')),
+             _mission(L_PATH, 5.0, velocity_feedback='none'),
+             _mission(L_PATH, 5.0, _g(turn_radius=5.0)),
+             _mission(L_PATH, 5.0, velocity_feedback='water')]
+    fleet = _Fleet(specs)
+    assert fleet.vector.tolist() == [vectorised_guidance(spec) for spec in specs]
+    assert fleet.vector_columns.tolist() == [0, 2]
+    assert fleet.scalar_columns.tolist() == [1, 3, 4]
+
+
 @pytest.mark.parametrize('feedback, vectorised',
                          [('ground', True), ('none', True), ('water', False)])
 def test_water_relative_feedback_runs_per_vehicle(feedback, vectorised):
