@@ -633,3 +633,24 @@ def test_a_group_shares_its_wall_clock_time_evenly_among_its_vehicles():
     elapsed = time.perf_counter() - started
     assert len({r.wall_time for r in results}) == 1
     assert 0.0 < sum(r.wall_time for r in results) <= elapsed
+
+
+def test_two_set_points_between_physics_steps_take_their_rate_as_the_scalar_autopilot():
+    # Autopilot.set_reference twice with no update between: the second set-point is no new
+    # sample time, its rate comes from the base before the first over that interval
+    spec = MissionSpec(L_PATH, guidance=_g(),
+                       vehicle=VehicleSetup(gains=_GAINS['fast references'], physics_rate=8.0),
+                       run=RunSettings(max_duration=10.0, guidance_rate=2.0))
+    fleet, ap = _Fleet([spec]), Autopilot(spec.vehicle.gains, _REMUS)
+    level = quaternion.from_yaw_pitch(0.0, 0.0)
+    turns = [quaternion.from_yaw_pitch(0.05, 0.02), quaternion.from_yaw_pitch(0.08, 0.03)]
+    fleet._command(np.array([level]).T)
+    ap.set_reference(level)
+    for _ in range(4):
+        fleet._autopilot()
+        ap.update_fast(level, 1.5, 0.0, 0.0, level, 1.5, fleet.dt)
+    for q_d in turns:
+        fleet._command(np.array([q_d]).T)
+        ap.set_reference(q_d)
+        assert (fleet.q_ref[0], fleet.r_ref[0]) == _close(ap.reference_rate)
+    assert ap.reference_rate[1] == pytest.approx(0.08 / 0.5, rel=0.01)    # not 0.03 rad
