@@ -231,6 +231,18 @@ def test_a_vehicle_that_misses_the_corner_still_switches():
     assert segments[0] == 0 and segments[-1] == 2
 
 
+@pytest.mark.parametrize('turn_deg', [5.0, 10.0, 30.0])
+def test_the_distance_to_go_is_the_legs_less_the_tangent_lengths_plus_the_arc(turn_deg):
+    """MATH.md §9.2: s = R tan(dchi / 2) off each leg, R dchi on; below 1 m (shallow) too."""
+    turn = math.radians(turn_deg)
+    manager = PathManager(3.0, turn_radius=10.0)
+    points = _corner(turn)
+    manager.set_path(points, position=points[0])
+    s = 10.0 * math.tan(turn / 2.0)
+    expected = 100.0 - 2.0 * s + 10.0 * turn
+    assert manager.update(points[0]).distance_to_go == pytest.approx(expected, abs=1e-9)
+
+
 @pytest.mark.parametrize('corners', [10, 11, 13])
 def test_each_reduced_fillet_is_reported_up_to_ten_and_the_rest_counted(corners):
     """A zigzag of 4 m legs under a 10 m turn radius: every corner's fillet is reduced."""
