@@ -2,6 +2,7 @@
 
 from dataclasses import fields, replace
 import itertools
+import typing
 
 from hypothesis import given, settings, strategies as st
 import pytest
@@ -301,3 +302,110 @@ def test_the_local_dask_cluster_listens_on_loopback_without_a_dashboard():
     assert options['death_timeout'] == sweep.DASK_TIMEOUT
     assert (options['n_workers'], options['threads_per_worker'], options['processes']) == (
         3, 1, True)
+
+
+# ---------------------------------------------------------------------------------------
+# every kind of field coerce knows (the settings have no int or Literal field yet: the
+# hints are given directly, as a new field would declare them)
+
+
+@pytest.mark.parametrize('value, hint, expected', [
+    (3, int, 3), (3.0, int, 3), (-2, int, -2),
+    ('los', typing.Literal['los', 'ilos'], 'los'),
+    (2, typing.Literal[1, 2], 2),
+    ([1], typing.Tuple[float], (1.0,)),
+    ([1, 2, 3], typing.Tuple[float, ...], (1.0, 2.0, 3.0)),
+    ([], typing.Tuple[float, ...], ()),
+    ([1, 'a'], typing.Tuple, (1, 'a')),
+    ((4, 5), tuple[float, ...], (4.0, 5.0)),
+    (3j, complex, 3j),                          # a type coerce does not know: passed on
+    ('anything', 'ForwardReference', 'anything'),
+])
+def test_every_kind_of_field_takes_its_values(value, hint, expected):
+    coerced = grid.coerce(value, hint, 'x')
+    assert coerced == expected
+    assert type(coerced) is type(expected)
+    if isinstance(expected, tuple):
+        assert [type(c) for c in coerced] == [type(c) for c in expected]
+
+
+@pytest.mark.parametrize('value, hint, message', [
+    (3.5, int, 'x must be a whole number, got 3.5'),
+    (True, int, 'x must be a whole number, got True'),
+    ('3', int, "x must be a whole number, got '3'"),
+    (None, typing.Optional[int], None),
+    (2.5, typing.Optional[int], 'x must be a whole number or null, got 2.5'),
+    ('lost', typing.Literal['los', 'ilos'], "x must be one of 'los', 'ilos', got 'lost'"),
+    (True, typing.Literal[1, 2], 'x must be one of 1, 2, got True'),
+    (1.0, typing.Literal[1, 2], 'x must be one of 1, 2, got 1.0'),
+    ('2', typing.Literal[1, 2], "x must be one of 1, 2, got '2'"),
+    ([1, 2], typing.Tuple[float], 'x must be a list of 1 values, got [1, 2]'),
+    (1.0, typing.Tuple[float, ...], 'x must be a list, got 1.0'),
+    ([1.0, 'a'], typing.Tuple[float, ...], "x[1] must be a number, got 'a'"),
+    ('ab', typing.Tuple, "x must be a list, got 'ab'"),
+    (5, typing.Optional[typing.Tuple[float, ...]], 'x must be a list or null, got 5'),
+])
+def test_a_value_of_the_wrong_kind_is_refused_with_what_the_field_takes(value, hint, message):
+    if message is None:
+        assert grid.coerce(value, hint, 'x') is None
+        return
+    with pytest.raises(SweepError) as error:
+        grid.coerce(value, hint, 'x')
+    assert str(error.value) == message
+
+
+@pytest.mark.parametrize('hint, text', [
+    (bool, 'a bool (true or false)'), (float, 'a number'), (int, 'a whole number'),
+    (str, 'a string'), (typing.Optional[float], 'a number or null'),
+    (typing.Literal['a', 'b'], "one of 'a', 'b'"),
+    (typing.Tuple[float, float], 'a list of 2 values'),
+    (typing.Tuple[float], 'a list of 1 values'),
+    (typing.Tuple[float, ...], 'a list'), (typing.Tuple, 'a list'),
+    (typing.Optional[typing.Tuple[float, ...]], 'a list or null'),
+    (complex, 'complex'), ('ForwardReference', 'ForwardReference'),
+])
+def test_what_a_field_takes_is_described_in_words(hint, text):
+    assert grid._describe(hint) == text
+
+
+def test_the_element_of_a_list_setting_is_named_by_its_index():
+    with pytest.raises(SweepError) as error:
+        grid.coerce([0, 0, 0, 0, 0, 1, 0, 'x', 0, 0], grid.resolve('vehicle.initial_state')[1],
+                    'vehicle.initial_state')
+    assert str(error.value) == "vehicle.initial_state[7] must be a number, got 'x'"
+
+
+def test_a_bad_setting_of_a_spec_is_named_in_the_message(base):
+    for build in (lambda s: grid.base_spec(SHORT, s), lambda s: grid.with_settings(base, s)):
+        with pytest.raises(SweepError) as error:
+            build({'run.surge_speed': 'fast'})
+        assert str(error.value) == "run.surge_speed must be a number, got 'fast'"
+
+
+@pytest.mark.parametrize('name, message', [
+    ('speed', "unknown setting 'speed'; a setting is <group>.<field> with group one of "
+              'guidance, vehicle, run'),
+    ('autopilot.kp_yw', "unknown setting 'autopilot.kp_yw'; did you mean "
+                        "'vehicle.gains.kp_yaw'?"),
+    ('foo.bar.kp_yw', "unknown setting 'foo.bar.kp_yw'; did you mean 'vehicle.gains.kp_yaw'?"),
+    ('guidance.lookahead_horizonal', "unknown setting 'guidance.lookahead_horizonal'; did you "
+                                     "mean 'guidance.lookahead_horizontal'?"),
+])
+def test_an_unknown_setting_is_matched_by_its_whole_name_then_by_its_last_part(name, message):
+    with pytest.raises(SweepError) as error:
+        grid.resolve(name)
+    assert str(error.value) == message
+
+
+@pytest.mark.parametrize('name', [3, None, ('guidance', 'mode')])
+def test_a_setting_name_that_is_not_a_string_is_refused_with_an_example(name):
+    with pytest.raises(SweepError) as error:
+        grid.resolve(name)
+    assert str(error.value) == ('a setting name must be a string such as '
+                                f'guidance.lookahead_horizontal, got {name!r}')
+
+
+def test_a_setting_name_in_a_mapping_must_be_a_string():
+    with pytest.raises(SweepError) as error:
+        grid.flatten({'guidance': {1: 4.0}}, 'base')
+    assert str(error.value) == 'base: a setting name must be a string, got 1'
