@@ -53,7 +53,7 @@ class ProgressBar:
         self._min_interval = min_interval
         self._lock = threading.Lock()
         self._drawn = False
-        self._draw(force=True)
+        self._draw()                    # the first frame (_last_draw = -inf: never too soon)
 
     def _draw(self, force: bool = False) -> None:
         now = self._clock()

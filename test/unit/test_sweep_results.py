@@ -316,3 +316,71 @@ def test_flying_on_an_executor_calls_back_once_per_mission_with_the_serial_resul
             assert r.spec == e.spec
             np.testing.assert_array_equal(r.position, e.position)
             assert (r.completed, r.completion_time) == (e.completed, e.completion_time)
+
+
+@pytest.mark.parametrize('done, total, elapsed, text', [
+    (0, 5, 3.0, '[------------------------]  0/5    0%  - missions/s  ETA --:--'),
+    (2, 5, 0.0, '[##########--------------]  2/5   40%  - missions/s  ETA --:--'),
+    (1, 4, 0.5, '[######------------------]  1/4   25%  2.0 missions/s  ETA 0:02'),
+    (1, 4, 2.0, '[######------------------]  1/4   25%  0.5 missions/s  ETA 0:06'),
+    (0, 0, 1.0, '[########################]  0/0  100%  - missions/s  ETA --:--'),
+    (3, 3, 1.5, '[########################]  3/3  100%  2.0 missions/s  ETA 0:00'),
+    (1, 4, math.inf, '[######------------------]  1/4   25%  0.0 missions/s  ETA --:--'),
+])
+def test_the_rate_and_eta_are_known_once_a_mission_has_finished_in_measurable_time(
+        done, total, elapsed, text):
+    assert progress.format_progress(done, total, elapsed) == text
+
+
+def test_no_time_left_reads_as_zero():
+    assert progress.format_duration(0.0) == '0:00'
+
+
+def test_the_bar_draws_the_first_frame_at_once_and_each_one_from_the_line_start():
+    out, clock = io.StringIO(), Clock()
+    progress.ProgressBar(2, out, enabled=True, clock=clock)
+    assert out.getvalue() == '\r' + progress.format_progress(0, 2, 0.0)
+
+
+def test_the_bar_redraws_once_the_default_interval_of_a_fifth_of_a_second_has_passed():
+    out, clock = io.StringIO(), Clock()
+    bar = progress.ProgressBar(4, out, enabled=True, clock=clock)
+    clock.now += 0.125
+    bar.advance()                       # within 0.2 s of the first frame: not drawn
+    clock.now += 0.125
+    bar.advance()                       # 0.25 s: drawn
+    assert [f.split()[1] for f in out.getvalue().split('\r')[1:]] == ['0/4', '2/4']
+
+
+def test_the_bar_redraws_when_exactly_the_interval_has_passed():
+    out, clock = io.StringIO(), Clock()
+    bar = progress.ProgressBar(4, out, enabled=True, clock=clock, min_interval=0.25)
+    clock.now += 0.25
+    bar.advance()
+    assert out.getvalue().split('\r')[-1].split()[1] == '1/4'
+
+
+def test_the_bar_is_silent_on_a_stream_that_cannot_say_it_is_a_terminal():
+    class Sink:
+        def __init__(self):
+            self.text = ''
+
+        def write(self, text):
+            self.text += text
+
+        def flush(self):
+            pass
+
+    sink = Sink()
+    with progress.ProgressBar(2, sink) as bar:
+        bar.advance(2)
+    assert sink.text == ''
+
+
+def test_the_bar_is_drawn_on_stderr_by_default(capsys):
+    with progress.ProgressBar(1, enabled=True) as bar:
+        bar.advance()
+    captured = capsys.readouterr()
+    assert captured.out == ''
+    assert captured.err.startswith('\r[') and '1/1' in captured.err
+    assert captured.err.endswith('\n')
