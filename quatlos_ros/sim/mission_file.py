@@ -64,7 +64,7 @@ def _waypoints(value: Any, where: str) -> np.ndarray:
     if len(value) < 2:
         raise MissionFileError(f'{where}: {key!r} needs at least two [x, y, z] points; '
                                f'got {len(value)}')
-    return np.asarray(value, dtype=float).reshape(-1, 3)
+    return np.asarray(value, dtype=float)        # (N, 3): each point was checked above
 
 
 def parse_mission(data: Any, where: str) -> Dict[str, Any]:
