@@ -53,7 +53,7 @@ lint: install
 # MODULES=quatlos_ros/guidance/path.py` (several: space-separated). MUTATION_JOBS workers.
 MVENV         ?= .venv-mutation
 MBIN          := $(MVENV)/bin
-MUTATION_DEPS := mutmut==3.10.* numpy scipy hypothesis pytest pytest-timeout
+MUTATION_DEPS := mutmut==3.10.* numpy scipy hypothesis pytest pytest-timeout pyyaml matplotlib
 MUTATION_JOBS ?= 1
 MODULES       ?=
 MUTANT_GLOBS  := $(if $(MODULES),$(foreach m,$(MODULES),'$(subst /,.,$(m:.py=)).*'),\

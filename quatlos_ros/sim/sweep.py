@@ -363,9 +363,7 @@ def _cell(value: Any, digits: Optional[int]) -> str:
         return 'yes' if value else 'no'
     if value is None:
         return ''
-    if isinstance(value, float):
-        if not math.isfinite(value):
-            return 'nan' if math.isnan(value) else format_value(value)
+    if isinstance(value, float):        # nan, inf and -inf read the same either way
         return repr(value) if digits is None else f'{value:.{digits}f}'
     return str(value)
 
@@ -490,30 +488,52 @@ def write_outputs(sweep: Sweep, rows: Sequence[SweepRow], out: str) -> List[str]
 
 def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
     """Parse the command line."""
+    # The description and the help texts are read, never acted on: not mutated.
     parser = argparse.ArgumentParser(
-        prog='sweep', description='Fly a mission over a grid of settings (a sweep YAML); '
-        'write a CSV / Markdown table and a heat map of the track errors, print the best.')
-    parser.add_argument('file', help='sweep YAML (e.g. config/sweep_lookahead.yaml)')
-    parser.add_argument('--executor', choices=EXECUTORS, default='serial',
-                        help='where the missions fly (default: serial)')
-    parser.add_argument('--workers', type=int, default=None,
-                        help='processes of the processes executor or of a local Dask '
-                        'cluster (default: one per CPU)')
-    parser.add_argument('--scheduler', default=None,
-                        help='address of a running Dask scheduler, e.g. '
-                        'tcp://127.0.0.1:8786 (with --executor dask)')
-    parser.add_argument('--out', default='out', help='output folder (default: out)')
-    parser.add_argument('--axes', default=None,
-                        help='heat-map axes, one or two grid settings separated by a comma '
-                        "(default: the file's axes, else the first two grid settings)")
-    parser.add_argument('--progress', action=argparse.BooleanOptionalAction, default=None,
-                        help='progress bar on stderr (default: when stderr is a terminal)')
+        prog='sweep',
+        description='Fly a mission over a grid of settings (a '  # pragma: no mutate (help text)
+        'sweep YAML); write a CSV / Markdown table and a heat '  # pragma: no mutate (help text)
+        'map of the track errors, print the best.',  # pragma: no mutate (help text)
+    )
+    parser.add_argument(
+        'file',
+        help='sweep YAML (e.g. config/sweep_lookahead.yaml)',  # pragma: no mutate (help text)
+    )
+    parser.add_argument(
+        '--executor', choices=EXECUTORS, default='serial',
+        help='where the missions fly (default: serial)',  # pragma: no mutate (help text)
+    )
+    parser.add_argument(
+        '--workers', type=int, default=None,
+        help='processes of the processes executor or of a local '  # pragma: no mutate (help text)
+        'Dask cluster (default: one per CPU)',  # pragma: no mutate (help text)
+    )
+    parser.add_argument(
+        '--scheduler', default=None,
+        help='address of a running Dask scheduler, e.g. '  # pragma: no mutate (help text)
+        'tcp://127.0.0.1:8786 (with --executor dask)',  # pragma: no mutate (help text)
+    )
+    parser.add_argument(
+        '--out', default='out',
+        help='output folder (default: out)',  # pragma: no mutate (help text)
+    )
+    parser.add_argument(
+        '--axes', default=None,
+        help='heat-map axes, one or two grid settings separated '  # pragma: no mutate (help text)
+        "by a comma (default: the file's axes, else the first "  # pragma: no mutate (help text)
+        'two grid settings)',  # pragma: no mutate (help text)
+    )
+    parser.add_argument(
+        '--progress', action=argparse.BooleanOptionalAction, default=None,
+        help='progress bar on stderr (default: when stderr is a '  # pragma: no mutate (help text)
+        'terminal)',  # pragma: no mutate (help text)
+    )
     return parser.parse_args(argv)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run a sweep; return 0 when it ran, 1 when a mission failed, 2 for invalid input."""
-    args = parse_args(sys.argv[1:] if argv is None else argv)
+    args = parse_args(argv)             # None: argparse reads sys.argv[1:]
     try:
         sweep = load_sweep(args.file)
         if args.axes is not None:

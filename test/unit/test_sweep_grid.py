@@ -2,6 +2,8 @@
 
 from dataclasses import fields, replace
 import itertools
+import logging
+import os
 import typing
 
 from hypothesis import given, settings, strategies as st
@@ -9,6 +11,7 @@ import pytest
 
 from quatlos_ros.guidance import GuidanceConfig
 from quatlos_ros.sim import grid
+from quatlos_ros.sim import mission_file
 from quatlos_ros.sim import MissionSpec, RunSettings, VehicleSetup
 from quatlos_ros.sim import sweep
 from quatlos_ros.sim.autopilot import AutopilotGains
@@ -409,3 +412,144 @@ def test_a_setting_name_in_a_mapping_must_be_a_string():
     with pytest.raises(SweepError) as error:
         grid.flatten({'guidance': {1: 4.0}}, 'base')
     assert str(error.value) == 'base: a setting name must be a string, got 1'
+
+
+# ---------------------------------------------------------------------------------------
+# the sweep file's errors, word for word
+
+
+GRID = {'run.surge_speed': [1.0]}
+
+
+@pytest.mark.parametrize('data, message', [
+    ([1, 2], 'a sweep must be a mapping with mission and grid'),
+    ({'mission': INLINE, 'grid': GRID, 'zzz': 1},
+     "unknown key 'zzz' (a sweep has name, mission, base, grid, axes)"),
+    ({'mission': INLINE, 'grid': GRID, 'axis': 1},
+     "unknown key 'axis'; did you mean 'axes'? (a sweep has name, mission, base, grid, axes)"),
+    ({'mission': 3, 'grid': GRID},
+     'mission must be a mission file name or a mapping with waypoints, got 3'),
+    ({'mission': {'waypoints': [[0, 0, 0]]}, 'grid': GRID},
+     "mission: 'mission.waypoints' needs at least two [x, y, z] points; got 1"),
+    ({'mission': INLINE, 'grid': GRID, 'base': [1]},
+     'base must be a mapping of settings, got [1]'),
+    ({'mission': INLINE, 'grid': GRID, 'base': {'run': {'surge_speed': 1}, 'run.surge_speed': 2}},
+     'base: run.surge_speed is given twice'),
+    ({'mission': INLINE, 'grid': GRID, 'name': '..'},
+     "name must be a file name (letters, digits, _ . -), got '..'"),
+    ({'mission': INLINE, 'grid': GRID, 'name': '.'},
+     "name must be a file name (letters, digits, _ . -), got '.'"),
+])
+def test_an_invalid_sweep_is_refused_in_these_words(data, message):
+    with pytest.raises(SweepError) as error:
+        sweep.sweep_from_mapping(data, 'bad.yaml')
+    assert str(error.value) == f'bad.yaml: {message}'
+
+
+@pytest.mark.parametrize('name', ['X', 'sweep-1.v2', '_'])
+def test_a_sweep_name_may_be_any_file_name(name):
+    s = sweep.sweep_from_mapping({'mission': INLINE, 'grid': GRID, 'name': name}, 'x.yaml')
+    assert s.name == name
+
+
+def test_an_inline_mission_is_named_mission_and_a_sweep_without_a_file_is_named_sweep():
+    s = sweep.sweep_from_mapping({'mission': {'waypoints': SHORT}, 'grid': GRID})
+    assert (s.name, s.mission['name']) == ('sweep', 'mission')
+    assert s.mission['max_sim_time'] == 1800.0
+    with pytest.raises(SweepError) as error:
+        sweep.sweep_from_mapping({'grid': GRID})
+    assert str(error.value) == 'sweep: no mission'
+
+
+def test_a_mission_file_is_looked_for_in_the_folder_given_then_in_the_package(
+        tmp_path, monkeypatch):
+    pytest.importorskip('yaml')
+    (tmp_path / 'mission_here.yaml').write_text('waypoints: [[0, 0, 0], [9, 0, 0]]\n')
+    monkeypatch.chdir(tmp_path)
+    s = sweep.sweep_from_mapping({'mission': 'mission_here.yaml', 'grid': GRID})   # folder '.'
+    assert s.mission['file'] == str(tmp_path / 'mission_here.yaml')
+    elsewhere = tmp_path / 'elsewhere'
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    s = sweep.sweep_from_mapping({'mission': 'mission_here.yaml', 'grid': GRID}, 'x.yaml',
+                                 str(tmp_path))
+    assert s.mission['name'] == 'mission_here'
+    s = sweep.sweep_from_mapping({'mission': 'mission_square.yaml', 'grid': GRID}, 'x.yaml',
+                                 str(tmp_path))
+    assert os.path.basename(s.mission['file']) == 'mission_square.yaml'
+    with pytest.raises(SweepError) as error:
+        sweep.sweep_from_mapping({'mission': 'mission_none.yaml', 'grid': GRID}, 'x.yaml',
+                                 str(tmp_path))
+    assert str(error.value) == (
+        "x.yaml: mission file 'mission_none.yaml' not found (looked for "
+        f"{tmp_path / 'mission_none.yaml'}, "
+        f"{mission_file.package_config_file('mission_none.yaml')})")
+
+
+def test_an_absolute_mission_path_is_the_only_place_looked_for(tmp_path):
+    path = str(tmp_path / 'mission_none.yaml')
+    with pytest.raises(SweepError) as error:
+        sweep.sweep_from_mapping({'mission': path, 'grid': GRID}, 'x.yaml', str(tmp_path))
+    assert str(error.value) == f"x.yaml: mission file '{path}' not found (looked for {path})"
+
+
+def test_a_malformed_mission_file_is_refused_with_its_own_reason(tmp_path):
+    pytest.importorskip('yaml')
+    (tmp_path / 'mission_bad.yaml').write_text('waypoints: [[0, 0, 0]]\n')
+    with pytest.raises(SweepError) as error:
+        sweep.sweep_from_mapping({'mission': 'mission_bad.yaml', 'grid': GRID}, 'x.yaml',
+                                 str(tmp_path))
+    assert str(error.value) == (f"x.yaml: {tmp_path / 'mission_bad.yaml'}: 'mission.waypoints' "
+                                'needs at least two [x, y, z] points; got 1')
+
+
+THREE = grid.Grid(('a', 'b', 'c'), ((1.0,), (2.0,), (3.0,)))
+
+
+@pytest.mark.parametrize('axes, message', [
+    (['a', 'b', 'c'], "axes must be a list of one or two grid settings, got ['a', 'b', 'c']"),
+    ([], 'axes must be a list of one or two grid settings, got []'),
+    ('ab', "axes must be a list of one or two grid settings, got 'ab'"),
+    (5, 'axes must be a list of one or two grid settings, got 5'),
+    (['a', 'a'], "axes must be two different settings, got ['a', 'a']"),
+    (('b', 'b'), "axes must be two different settings, got ['b', 'b']"),
+    (['a', 'd'], "axes: 'd' is not a grid setting (the grid has a, b, c)"),
+])
+def test_heat_map_axes_are_one_or_two_different_grid_settings(axes, message):
+    with pytest.raises(SweepError) as error:
+        sweep.choose_axes(THREE, axes)
+    assert str(error.value) == message
+
+
+def test_heat_map_axes_are_taken_as_given_or_the_first_two():
+    assert sweep.choose_axes(THREE, ['c']) == ('c',)
+    assert sweep.choose_axes(THREE, ('c', 'a')) == ('c', 'a')
+    assert sweep.choose_axes(THREE, None) == ('a', 'b')
+
+
+@pytest.mark.parametrize('kind, workers, scheduler', [
+    ('serial', None, None), ('processes', None, None), ('processes', 1, None),
+    ('dask', None, None), ('dask', 1, None), ('dask', None, 'tcp://127.0.0.1:8786')])
+def test_consistent_executor_options_are_taken(kind, workers, scheduler):
+    assert sweep.check_executor(kind, workers, scheduler) is None
+
+
+@pytest.mark.parametrize('workers', [True, 2.5, '2', -1])
+def test_workers_must_be_a_whole_number_of_at_least_one(workers):
+    with pytest.raises(SweepError) as error:
+        sweep.check_executor('processes', workers)
+    assert str(error.value) == f'workers must be a whole number >= 1, got {workers!r}'
+
+
+def test_a_scheduler_without_the_dask_executor_is_refused_in_these_words():
+    with pytest.raises(SweepError) as error:
+        sweep.check_executor('processes', None, 'tcp://127.0.0.1:8786')
+    assert str(error.value) == 'a scheduler address needs the dask executor'
+
+
+@pytest.mark.parametrize('cpus, workers', [(6, 6), (None, 1)])
+def test_the_local_dask_cluster_has_one_worker_per_cpu_by_default(monkeypatch, cpus, workers):
+    monkeypatch.setattr(sweep.os, 'cpu_count', lambda: cpus)
+    options = sweep.local_cluster_options()
+    assert options['n_workers'] == workers
+    assert options['silence_logs'] == logging.ERROR

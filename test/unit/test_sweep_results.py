@@ -384,3 +384,107 @@ def test_the_bar_is_drawn_on_stderr_by_default(capsys):
     assert captured.out == ''
     assert captured.err.startswith('\r[') and '1/1' in captured.err
     assert captured.err.endswith('\n')
+
+
+# ---------------------------------------------------------------------------------------
+# the cells of the table and the best line
+
+
+@pytest.mark.parametrize('value, digits, text', [
+    (True, 3, 'yes'), (False, 3, 'no'), (True, None, 'true'), (False, None, 'false'),
+    (None, 3, ''), (None, None, ''), (0.1234567, 3, '0.123'), (0.1234567, 1, '0.1'),
+    (0.1234567, None, '0.1234567'), (2.0, 3, '2.000'), (NAN, 3, 'nan'), (NAN, None, 'nan'),
+    (math.inf, 3, 'inf'), (-math.inf, None, '-inf'), (7, 3, '7'), (7, None, '7'),
+])
+def test_a_figure_is_written_in_its_table_cell_as(value, digits, text):
+    assert sweep._cell(value, digits) == text
+
+
+def test_the_markdown_table_has_a_header_an_alignment_line_and_rounded_rows(rows):
+    names = ('guidance.lookahead_horizontal', 'vehicle.current_ned')
+    rows = rows[:2]
+    rows[1].figures.update(rms_track_error=0.12345, time_to_complete=NAN)
+    lines = sweep.markdown_table(rows, names).splitlines()
+    assert lines[0] == ('| # | guidance.lookahead_horizontal | vehicle.current_ned | '
+                        + ' | '.join(label for _, label in sweep.FIGURES) + ' |')
+    assert lines[1] == '|---:|:---|:---|' + '|'.join(['---:'] * len(sweep.FIGURES)) + '|'
+    f = rows[1].figures
+    assert lines[3] == ('| 1 | 4 | [0, 0.4, 0] | yes | nan | '
+                        f'{f["convergence_time"]:.3f} | 0.123 | '
+                        + ' | '.join(f'{f[key]:.3f}' for key, _ in sweep.FIGURES[4:]) + ' |')
+    assert '**' not in ''.join(lines)                         # no best: nothing in bold
+    table = sweep.markdown_table(rows, names, rows[1], digits=1).splitlines()
+    assert table[2].startswith('| 0 | 4 | [0, 0.2, 0] | yes | 50.0 | ')
+    assert table[3].startswith('| **1** | 4 | [0, 0.4, 0] | yes | nan | ')
+    assert sweep.markdown_table(rows, names).endswith(' |\n')
+
+
+def test_the_best_line_gives_the_errors_to_the_millimetre():
+    best = row(3, rms=1.23456, worst=2.34567, time=61.25, **{'run.surge_speed': 1.5})
+    assert sweep.describe_best(best) == ('#3 run.surge_speed=1.5: completed at 61.2 s, RMS '
+                                         'track error 1.235 m, max 2.346 m')
+    failed = row(4, completed=False, rms=NAN, worst=NAN, **{'run.surge_speed': 1.0})
+    assert sweep.describe_best(failed) == ('#4 run.surge_speed=1: not completed, RMS track '
+                                           'error nan m, max nan m')
+
+
+def test_no_rows_have_no_best_in_those_words():
+    with pytest.raises(ValueError) as error:
+        sweep.best_row([])
+    assert str(error.value) == 'no runs to rank'
+
+
+def test_a_run_that_never_converged_gives_its_figures_without_numpy_warnings():
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        f = sweep.figures(synthetic([5.0, 4.0, 3.0], [0.0, 0.0, 0.0], completed=False))
+    assert math.isnan(f['rms_track_error'])
+
+
+def test_the_rows_pair_each_grid_point_with_its_result():
+    base = MissionSpec(SHORT, run=RunSettings(max_duration=60.0))
+    points = grid.expand(base, grid.parse_grid({'guidance.lookahead_horizontal': [4, 10],
+                                                'run.surge_speed': [1.0, 1.5]}))
+    results = [synthetic([0.5, 0.1 * k], [0.0, 0.0], completion_time=10.0 + k)
+               for k in range(len(points))]
+    rows = sweep.make_rows(points, results)
+    assert len(rows) == 4
+    for p, r, result in zip(points, rows, results):
+        assert (r.index, r.coords, r.settings) == (p.index, p.coords, p.settings)
+        assert r.figures == sweep.figures(result)
+
+
+# ---------------------------------------------------------------------------------------
+# the heat map's data
+
+
+def test_a_heat_map_holds_floats_and_bools_with_its_title_and_nan_where_no_run_is():
+    g = grid.Grid(('a', 'b'), ((1.0, 2.0), ('x', 'y')))
+    rows = [row(0, rms=1.5, coords=(0, 0)), row(1, completed=False, rms=0.5, coords=(0, 1)),
+            row(2, rms=2.5, coords=(1, 1))]                     # no run at a=2, b=x
+    m = sweep.heatmap(rows, g, ('a', 'b'), 'rms_track_error', 'RMS (m)')
+    assert m.title == 'RMS (m)'
+    assert (m.x_name, m.y_name, m.note) == ('a', 'b', '')
+    assert m.values.dtype == float and m.completed.dtype == bool
+    assert m.values[0, 0] == 1.5 and m.values[1, 0] == 0.5 and m.values[1, 1] == 2.5
+    assert math.isnan(m.values[0, 1])
+    assert m.completed.tolist() == [[True, False], [False, True]]
+    assert m.best == (0, 0)
+
+
+def test_a_heat_map_of_one_axis_has_no_y_name_and_the_note_names_every_other_axis():
+    g = grid.Grid(('a', 'b', 'c'), ((1.0, 2.0), ('x',), (True, False)))
+    rows = [row(i, rms=1.0 + i, coords=c) for i, c in enumerate(np.ndindex(2, 1, 2))]
+    m = sweep.heatmap(rows, g, ('a',), 'max_track_error', 'max')
+    assert (m.y_name, m.y_labels, m.note) == ('', ('',), 'best over b, c')
+    assert m.values.shape == (1, 2)
+
+
+def test_the_notifying_executor_passes_every_argument_on():
+    calls = []
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        executor = sweep._Notifying(pool, lambda: calls.append(1))
+        future = executor.submit(lambda a, b=0: a + b, 2, b=3)
+        assert future.result(timeout=10.0) == 5
+    assert calls == [1]
