@@ -26,6 +26,8 @@ SWEEP = ('sweep:\n  name: tiny\n  mission: mission_line.yaml\n'
          '  grid:\n    guidance.lookahead_horizontal: [4.0, 8.0]\n'
          '    run.stop_on_complete: [true]\n')
 NAMES = ('guidance.lookahead_horizontal', 'run.stop_on_complete')
+MD = '.md'
+REPORT = 'tiny' + MD                    # the Markdown report of the sweep named tiny
 BANNER = ('sweep tiny: 2 missions over guidance.lookahead_horizontal x run.stop_on_complete, '
           'executor {}\n')
 
@@ -171,10 +173,10 @@ def test_the_report_states_the_mission_the_grid_the_base_and_the_best(tmp_path, 
     rows = _rows()
     out = tmp_path / 'a' / 'b'
     assert sweep.write_outputs(s, rows, str(out)) == [str(out / 'tiny.csv'),
-                                                      str(out / 'tiny.md')]
-    assert sweep.write_outputs(s, rows, str(out))[1] == str(out / 'tiny.md')   # again
+                                                      str(out / REPORT)]
+    assert sweep.write_outputs(s, rows, str(out))[1] == str(out / REPORT)   # again
     assert capsys.readouterr().err.startswith('sweep: no heat map: ')
-    text = (out / 'tiny.md').read_text(encoding='utf-8')
+    text = (out / REPORT).read_text(encoding='utf-8')
     assert text == (
         '# Sweep tiny\n\n'
         'Mission line: 3 waypoints. 2 runs over guidance.lookahead_horizontal x '
@@ -198,7 +200,7 @@ def test_the_report_names_the_mission_file_and_the_base_settings(tmp_path, monke
                                   'grid': {NAMES[0]: [4.0, 8.0], NAMES[1]: [True]}},
                                  'tiny.yaml', str(tmp_path))
     sweep.write_outputs(s, _rows(), str(tmp_path))
-    lines = (tmp_path / 'tiny.md').read_text().splitlines()
+    lines = (tmp_path / REPORT).read_text().splitlines()
     assert lines[2] == (f"Mission line ({tmp_path / 'mission_line.yaml'}): 2 waypoints. 2 runs "
                         'over guidance.lookahead_horizontal x run.stop_on_complete. Base '
                         'settings: run.surge_speed=1.5, guidance.law=ilos.')
@@ -261,7 +263,7 @@ def test_the_files_read_and_written_are_utf_8_whatever_the_locale(tmp_path, monk
                           timeout=60, cwd=str(tmp_path))
     assert proc.returncode == 0, proc.stderr.decode('utf-8', 'replace')[-2000:]
     for folder in ('here', 'ascii'):
-        assert 'Überfahrt' in (tmp_path / folder / 'ferry.md').read_bytes().decode('utf-8')
+        assert 'Überfahrt' in (tmp_path / folder / ('ferry' + MD)).read_bytes().decode('utf-8')
         assert 'Rémus' in (tmp_path / folder / 'ferry.csv').read_bytes().decode('utf-8')
     if proc.stdout.decode().strip().lower().replace('-', '') == 'utf8':
         pytest.skip('the C locale is UTF-8 here: the ASCII run proved nothing')
@@ -282,7 +284,7 @@ def test_a_tiny_sweep_writes_its_files_and_prints_the_best(sweep_file, tmp_path,
     assert all(line['completed'] == 'true' for line in table)
     best = min(range(2), key=lambda k: float(table[k]['rms_track_error']))
     printed = captured.out.splitlines()
-    written = [str(out / 'tiny.csv'), str(out / 'tiny.md')]
+    written = [str(out / 'tiny.csv'), str(out / REPORT)]
     if os.path.exists(out / 'tiny.png'):
         written.append(str(out / 'tiny.png'))
     assert printed[:-1] == [f'wrote {path}' for path in written]
@@ -290,7 +292,7 @@ def test_a_tiny_sweep_writes_its_files_and_prints_the_best(sweep_file, tmp_path,
                                   f'guidance.lookahead_horizontal={table[best][NAMES[0]]}, '
                                   'run.stop_on_complete=true: completed at ')
     assert printed[-1][len('best (') + len(sweep.CRITERION) + 3:] in (
-        out / 'tiny.md').read_text()
+        out / REPORT).read_text()
     frames = captured.err.split('\r')
     assert frames[0] == BANNER.format('serial')
     assert [f.split()[1] for f in frames[1:]] == ['0/2', '2/2']
