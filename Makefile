@@ -56,7 +56,7 @@ lint: install
 # MUTATION_JOBS workers.
 MVENV         ?= .venv-mutation
 MBIN          := $(MVENV)/bin
-MUTATION_DEPS := mutmut==3.10.* numpy scipy hypothesis pytest pytest-timeout
+MUTATION_DEPS := mutmut==3.10.* numpy scipy hypothesis pytest pytest-timeout pyyaml matplotlib
 MUTATION_JOBS ?= 1
 MODULES       ?=
 MUTATION_FRESH ?=

@@ -2,12 +2,16 @@
 
 from dataclasses import fields, replace
 import itertools
+import logging
+import os
+import typing
 
 from hypothesis import given, settings, strategies as st
 import pytest
 
 from quatlos_ros.guidance import GuidanceConfig
 from quatlos_ros.sim import grid
+from quatlos_ros.sim import mission_file
 from quatlos_ros.sim import MissionSpec, RunSettings, VehicleSetup
 from quatlos_ros.sim import sweep
 from quatlos_ros.sim.autopilot import AutopilotGains
@@ -301,3 +305,251 @@ def test_the_local_dask_cluster_listens_on_loopback_without_a_dashboard():
     assert options['death_timeout'] == sweep.DASK_TIMEOUT
     assert (options['n_workers'], options['threads_per_worker'], options['processes']) == (
         3, 1, True)
+
+
+# ---------------------------------------------------------------------------------------
+# every kind of field coerce knows (the settings have no int or Literal field yet: the
+# hints are given directly, as a new field would declare them)
+
+
+@pytest.mark.parametrize('value, hint, expected', [
+    (3, int, 3), (3.0, int, 3), (-2, int, -2),
+    ('los', typing.Literal['los', 'ilos'], 'los'),
+    (2, typing.Literal[1, 2], 2),
+    ([1], typing.Tuple[float], (1.0,)),
+    ([1, 2, 3], typing.Tuple[float, ...], (1.0, 2.0, 3.0)),
+    ([], typing.Tuple[float, ...], ()),
+    ([1, 'a'], typing.Tuple, (1, 'a')),
+    ((4, 5), tuple[float, ...], (4.0, 5.0)),
+    (3j, complex, 3j),                          # a type coerce does not know: passed on
+    ('anything', 'ForwardReference', 'anything'),
+])
+def test_every_kind_of_field_takes_its_values(value, hint, expected):
+    coerced = grid.coerce(value, hint, 'x')
+    assert coerced == expected
+    assert type(coerced) is type(expected)
+    if isinstance(expected, tuple):
+        assert [type(c) for c in coerced] == [type(c) for c in expected]
+
+
+@pytest.mark.parametrize('value, hint, message', [
+    (3.5, int, 'x must be a whole number, got 3.5'),
+    (True, int, 'x must be a whole number, got True'),
+    ('3', int, "x must be a whole number, got '3'"),
+    (None, typing.Optional[int], None),
+    (2.5, typing.Optional[int], 'x must be a whole number or null, got 2.5'),
+    ('lost', typing.Literal['los', 'ilos'], "x must be one of 'los', 'ilos', got 'lost'"),
+    (True, typing.Literal[1, 2], 'x must be one of 1, 2, got True'),
+    (1.0, typing.Literal[1, 2], 'x must be one of 1, 2, got 1.0'),
+    ('2', typing.Literal[1, 2], "x must be one of 1, 2, got '2'"),
+    ([1, 2], typing.Tuple[float], 'x must be a list of 1 values, got [1, 2]'),
+    (1.0, typing.Tuple[float, ...], 'x must be a list, got 1.0'),
+    ([1.0, 'a'], typing.Tuple[float, ...], "x[1] must be a number, got 'a'"),
+    ('ab', typing.Tuple, "x must be a list, got 'ab'"),
+    (5, typing.Optional[typing.Tuple[float, ...]], 'x must be a list or null, got 5'),
+])
+def test_a_value_of_the_wrong_kind_is_refused_with_what_the_field_takes(value, hint, message):
+    if message is None:
+        assert grid.coerce(value, hint, 'x') is None
+        return
+    with pytest.raises(SweepError) as error:
+        grid.coerce(value, hint, 'x')
+    assert str(error.value) == message
+
+
+@pytest.mark.parametrize('hint, text', [
+    (bool, 'a bool (true or false)'), (float, 'a number'), (int, 'a whole number'),
+    (str, 'a string'), (typing.Optional[float], 'a number or null'),
+    (typing.Literal['a', 'b'], "one of 'a', 'b'"),
+    (typing.Tuple[float, float], 'a list of 2 values'),
+    (typing.Tuple[float], 'a list of 1 values'),
+    (typing.Tuple[float, ...], 'a list'), (typing.Tuple, 'a list'),
+    (typing.Optional[typing.Tuple[float, ...]], 'a list or null'),
+    (complex, 'complex'), ('ForwardReference', 'ForwardReference'),
+])
+def test_what_a_field_takes_is_described_in_words(hint, text):
+    assert grid._describe(hint) == text
+
+
+def test_the_element_of_a_list_setting_is_named_by_its_index():
+    with pytest.raises(SweepError) as error:
+        grid.coerce([0, 0, 0, 0, 0, 1, 0, 'x', 0, 0], grid.resolve('vehicle.initial_state')[1],
+                    'vehicle.initial_state')
+    assert str(error.value) == "vehicle.initial_state[7] must be a number, got 'x'"
+
+
+def test_a_bad_setting_of_a_spec_is_named_in_the_message(base):
+    for build in (lambda s: grid.base_spec(SHORT, s), lambda s: grid.with_settings(base, s)):
+        with pytest.raises(SweepError) as error:
+            build({'run.surge_speed': 'fast'})
+        assert str(error.value) == "run.surge_speed must be a number, got 'fast'"
+
+
+@pytest.mark.parametrize('name, message', [
+    ('speed', "unknown setting 'speed'; a setting is <group>.<field> with group one of "
+              'guidance, vehicle, run'),
+    ('autopilot.kp_yw', "unknown setting 'autopilot.kp_yw'; did you mean "
+                        "'vehicle.gains.kp_yaw'?"),
+    ('foo.bar.kp_yw', "unknown setting 'foo.bar.kp_yw'; did you mean 'vehicle.gains.kp_yaw'?"),
+    ('guidance.lookahead_horizonal', "unknown setting 'guidance.lookahead_horizonal'; did you "
+                                     "mean 'guidance.lookahead_horizontal'?"),
+])
+def test_an_unknown_setting_is_matched_by_its_whole_name_then_by_its_last_part(name, message):
+    with pytest.raises(SweepError) as error:
+        grid.resolve(name)
+    assert str(error.value) == message
+
+
+@pytest.mark.parametrize('name', [3, None, ('guidance', 'mode')])
+def test_a_setting_name_that_is_not_a_string_is_refused_with_an_example(name):
+    with pytest.raises(SweepError) as error:
+        grid.resolve(name)
+    assert str(error.value) == ('a setting name must be a string such as '
+                                f'guidance.lookahead_horizontal, got {name!r}')
+
+
+def test_a_setting_name_in_a_mapping_must_be_a_string():
+    with pytest.raises(SweepError) as error:
+        grid.flatten({'guidance': {1: 4.0}}, 'base')
+    assert str(error.value) == 'base: a setting name must be a string, got 1'
+
+
+# ---------------------------------------------------------------------------------------
+# the sweep file's errors, word for word
+
+
+GRID = {'run.surge_speed': [1.0]}
+
+
+@pytest.mark.parametrize('data, message', [
+    ([1, 2], 'a sweep must be a mapping with mission and grid'),
+    ({'mission': INLINE, 'grid': GRID, 'zzz': 1},
+     "unknown key 'zzz' (a sweep has name, mission, base, grid, axes)"),
+    ({'mission': INLINE, 'grid': GRID, 'axis': 1},
+     "unknown key 'axis'; did you mean 'axes'? (a sweep has name, mission, base, grid, axes)"),
+    ({'mission': 3, 'grid': GRID},
+     'mission must be a mission file name or a mapping with waypoints, got 3'),
+    ({'mission': {'waypoints': [[0, 0, 0]]}, 'grid': GRID},
+     "mission: 'mission.waypoints' needs at least two [x, y, z] points; got 1"),
+    ({'mission': INLINE, 'grid': GRID, 'base': [1]},
+     'base must be a mapping of settings, got [1]'),
+    ({'mission': INLINE, 'grid': GRID, 'base': {'run': {'surge_speed': 1}, 'run.surge_speed': 2}},
+     'base: run.surge_speed is given twice'),
+    ({'mission': INLINE, 'grid': GRID, 'name': '..'},
+     "name must be a file name (letters, digits, _ . -), got '..'"),
+    ({'mission': INLINE, 'grid': GRID, 'name': '.'},
+     "name must be a file name (letters, digits, _ . -), got '.'"),
+])
+def test_an_invalid_sweep_is_refused_in_these_words(data, message):
+    with pytest.raises(SweepError) as error:
+        sweep.sweep_from_mapping(data, 'bad.yaml')
+    assert str(error.value) == f'bad.yaml: {message}'
+
+
+@pytest.mark.parametrize('name', ['X', 'sweep-1.v2', '_'])
+def test_a_sweep_name_may_be_any_file_name(name):
+    s = sweep.sweep_from_mapping({'mission': INLINE, 'grid': GRID, 'name': name}, 'x.yaml')
+    assert s.name == name
+
+
+def test_an_inline_mission_is_named_mission_and_a_sweep_without_a_file_is_named_sweep():
+    s = sweep.sweep_from_mapping({'mission': {'waypoints': SHORT}, 'grid': GRID})
+    assert (s.name, s.mission['name']) == ('sweep', 'mission')
+    assert s.mission['max_sim_time'] == 1800.0
+    with pytest.raises(SweepError) as error:
+        sweep.sweep_from_mapping({'grid': GRID})
+    assert str(error.value) == 'sweep: no mission'
+
+
+def test_a_mission_file_is_looked_for_in_the_folder_given_then_in_the_package(
+        tmp_path, monkeypatch):
+    pytest.importorskip('yaml')
+    (tmp_path / 'mission_here.yaml').write_text('waypoints: [[0, 0, 0], [9, 0, 0]]\n')
+    monkeypatch.chdir(tmp_path)
+    s = sweep.sweep_from_mapping({'mission': 'mission_here.yaml', 'grid': GRID})   # folder '.'
+    assert s.mission['file'] == str(tmp_path / 'mission_here.yaml')
+    elsewhere = tmp_path / 'elsewhere'
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    s = sweep.sweep_from_mapping({'mission': 'mission_here.yaml', 'grid': GRID}, 'x.yaml',
+                                 str(tmp_path))
+    assert s.mission['name'] == 'mission_here'
+    s = sweep.sweep_from_mapping({'mission': 'mission_square.yaml', 'grid': GRID}, 'x.yaml',
+                                 str(tmp_path))
+    assert os.path.basename(s.mission['file']) == 'mission_square.yaml'
+    with pytest.raises(SweepError) as error:
+        sweep.sweep_from_mapping({'mission': 'mission_none.yaml', 'grid': GRID}, 'x.yaml',
+                                 str(tmp_path))
+    assert str(error.value) == (
+        "x.yaml: mission file 'mission_none.yaml' not found (looked for "
+        f"{tmp_path / 'mission_none.yaml'}, "
+        f"{mission_file.package_config_file('mission_none.yaml')})")
+
+
+def test_an_absolute_mission_path_is_the_only_place_looked_for(tmp_path):
+    path = str(tmp_path / 'mission_none.yaml')
+    with pytest.raises(SweepError) as error:
+        sweep.sweep_from_mapping({'mission': path, 'grid': GRID}, 'x.yaml', str(tmp_path))
+    assert str(error.value) == f"x.yaml: mission file '{path}' not found (looked for {path})"
+
+
+def test_a_malformed_mission_file_is_refused_with_its_own_reason(tmp_path):
+    pytest.importorskip('yaml')
+    (tmp_path / 'mission_bad.yaml').write_text('waypoints: [[0, 0, 0]]\n')
+    with pytest.raises(SweepError) as error:
+        sweep.sweep_from_mapping({'mission': 'mission_bad.yaml', 'grid': GRID}, 'x.yaml',
+                                 str(tmp_path))
+    assert str(error.value) == (f"x.yaml: {tmp_path / 'mission_bad.yaml'}: 'mission.waypoints' "
+                                'needs at least two [x, y, z] points; got 1')
+
+
+THREE = grid.Grid(('a', 'b', 'c'), ((1.0,), (2.0,), (3.0,)))
+
+
+@pytest.mark.parametrize('axes, message', [
+    (['a', 'b', 'c'], "axes must be a list of one or two grid settings, got ['a', 'b', 'c']"),
+    ([], 'axes must be a list of one or two grid settings, got []'),
+    ('ab', "axes must be a list of one or two grid settings, got 'ab'"),
+    (5, 'axes must be a list of one or two grid settings, got 5'),
+    (['a', 'a'], "axes must be two different settings, got ['a', 'a']"),
+    (('b', 'b'), "axes must be two different settings, got ['b', 'b']"),
+    (['a', 'd'], "axes: 'd' is not a grid setting (the grid has a, b, c)"),
+])
+def test_heat_map_axes_are_one_or_two_different_grid_settings(axes, message):
+    with pytest.raises(SweepError) as error:
+        sweep.choose_axes(THREE, axes)
+    assert str(error.value) == message
+
+
+def test_heat_map_axes_are_taken_as_given_or_the_first_two():
+    assert sweep.choose_axes(THREE, ['c']) == ('c',)
+    assert sweep.choose_axes(THREE, ('c', 'a')) == ('c', 'a')
+    assert sweep.choose_axes(THREE, None) == ('a', 'b')
+
+
+@pytest.mark.parametrize('kind, workers, scheduler', [
+    ('serial', None, None), ('processes', None, None), ('processes', 1, None),
+    ('dask', None, None), ('dask', 1, None), ('dask', None, 'tcp://127.0.0.1:8786')])
+def test_consistent_executor_options_are_taken(kind, workers, scheduler):
+    assert sweep.check_executor(kind, workers, scheduler) is None
+
+
+@pytest.mark.parametrize('workers', [True, 2.5, '2', -1])
+def test_workers_must_be_a_whole_number_of_at_least_one(workers):
+    with pytest.raises(SweepError) as error:
+        sweep.check_executor('processes', workers)
+    assert str(error.value) == f'workers must be a whole number >= 1, got {workers!r}'
+
+
+def test_a_scheduler_without_the_dask_executor_is_refused_in_these_words():
+    with pytest.raises(SweepError) as error:
+        sweep.check_executor('processes', None, 'tcp://127.0.0.1:8786')
+    assert str(error.value) == 'a scheduler address needs the dask executor'
+
+
+@pytest.mark.parametrize('cpus, workers', [(6, 6), (None, 1)])
+def test_the_local_dask_cluster_has_one_worker_per_cpu_by_default(monkeypatch, cpus, workers):
+    monkeypatch.setattr(sweep.os, 'cpu_count', lambda: cpus)
+    options = sweep.local_cluster_options()
+    assert options['n_workers'] == workers
+    assert options['silence_logs'] == logging.ERROR
