@@ -15,7 +15,8 @@ since, in mutmut's cheapest-first order, is no random part of it and is not used
 ``N_pool``: the pool's size; ``n``, ``e``, ``d``, ``j = n − e``: the sample's size,
 equivalents, detected and judged. The interval is the Wilson 95 % interval of ``d / j``
 carried through the same formula. The sample must be fully run before it estimates
-anything.
+anything, unless ``--unrun-as-survived`` counts the mutants outside the pool that have
+no verdict as survivors (the estimate is then a lower bound).
 
 From the repository root, with the mutation venv's Python (``make mutation-sample``)::
 
@@ -122,7 +123,8 @@ def _estimate(args) -> int:
     counts: Dict[str, Dict[str, int]] = {}
     for package, key, column in _verdicts():
         c = counts.setdefault(package, {'detected': 0, 'judged': 0, 'size': 0,
-                                        'equivalent': 0, 's_detected': 0, 'unrun': 0})
+                                        'equivalent': 0, 's_detected': 0, 'unrun': 0,
+                                        'counted_survived': 0})
         if key in sample:
             if column is None:
                 c['unrun'] += 1
@@ -133,7 +135,11 @@ def _estimate(args) -> int:
         elif key in pool:
             continue
         elif column is None:
-            c['unrun'] += 1               # a mutant new since the draw: draw again
+            if args.unrun_as_survived:    # a lower bound: as if it survived
+                c['judged'] += 1
+                c['counted_survived'] += 1
+            else:
+                c['unrun'] += 1           # not run (or new since the draw)
         elif column != 'equivalent':
             c['judged'] += 1
             c['detected'] += column == 'detected'
@@ -153,7 +159,9 @@ def _estimate(args) -> int:
               f'judged ({c["equivalent"]} equivalent, {r["sample_rate"]:.1f} %); with the '
               f'{c["judged"]} judged outside its pool ({c["detected"]} detected) and '
               f'{len(drawn["pool"][package])} in the pool: score {r["score"]:.1f} % '
-              f'(95 % interval {r["low"]:.1f}–{r["high"]:.1f} %)')
+              f'(95 % interval {r["low"]:.1f}–{r["high"]:.1f} %)'
+              + (f'; {c["counted_survived"]} unrun outside the pool counted as survivors'
+                 if c['counted_survived'] else ''))
     return status
 
 
@@ -164,7 +172,10 @@ def main(argv=None) -> int:
     d = sub.add_parser('draw', help='draw a random sample of the mutants without a verdict')
     d.add_argument('--per-package', type=int, default=150)
     d.add_argument('--seed', type=int, default=1)
-    sub.add_parser('estimate', help='estimate the package scores from the run sample')
+    e = sub.add_parser('estimate', help='estimate the package scores from the run sample')
+    e.add_argument('--unrun-as-survived', action='store_true',
+                   help='count mutants outside the pool without a verdict as survivors '
+                        '(a lower bound) instead of estimating nothing')
     args = parser.parse_args(argv)
     return _draw(args) if args.command == 'draw' else _estimate(args)
 
