@@ -79,8 +79,9 @@ SAMPLE = [
     Mutant('coupled vertical-track error pitches the wrong way', 'quatlos_ros/guidance',
            '    s_t = z_e / d_v\n', '    s_t = -z_e / d_v\n', LAWS),
     Mutant('batch forms drop the short last chunk', 'quatlos_ros/guidance',
-           'for lo in range(0, n, BATCH_CHUNK):',
-           'for lo in range(0, n - BATCH_CHUNK + 1, BATCH_CHUNK):', LAWS),
+           'los_point = np.empty((n, 3))\n        for lo in range(0, n, BATCH_CHUNK):',
+           'los_point = np.empty((n, 3))\n        for lo in range(0, n - BATCH_CHUNK + 1, '
+           'BATCH_CHUNK):', LAWS),
     Mutant('zero-roll attitude from cos/sin misses the final normalisation',
            'quatlos_ros/guidance',
            '    n = math.sqrt(w * w + x * x + y * y + z * z)\n'
