@@ -486,48 +486,36 @@ def write_outputs(sweep: Sweep, rows: Sequence[SweepRow], out: str) -> List[str]
     return written
 
 
+#: The command line's texts: read by a user, never acted on. At module level, so mutation
+#: testing (which mutates function bodies) leaves them alone and mutates the options.
+_HELP = {
+    'description': 'Fly a mission over a grid of settings (a sweep YAML); write a CSV / '
+                   'Markdown table and a heat map of the track errors, print the best.',
+    'file': 'sweep YAML (e.g. config/sweep_lookahead.yaml)',
+    'executor': 'where the missions fly (default: serial)',
+    'workers': 'processes of the processes executor or of a local Dask cluster (default: '
+               'one per CPU)',
+    'scheduler': 'address of a running Dask scheduler, e.g. tcp://127.0.0.1:8786 (with '
+                 '--executor dask)',
+    'out': 'output folder (default: out)',
+    'axes': 'heat-map axes, one or two grid settings separated by a comma (default: the '
+            "file's axes, else the first two grid settings)",
+    'progress': 'progress bar on stderr (default: when stderr is a terminal)',
+}
+
+
 def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
     """Parse the command line."""
-    # The description and the help texts are read, never acted on: not mutated.
-    parser = argparse.ArgumentParser(
-        prog='sweep',
-        description='Fly a mission over a grid of settings (a '  # pragma: no mutate (help text)
-        'sweep YAML); write a CSV / Markdown table and a heat '  # pragma: no mutate (help text)
-        'map of the track errors, print the best.',  # pragma: no mutate (help text)
-    )
-    parser.add_argument(
-        'file',
-        help='sweep YAML (e.g. config/sweep_lookahead.yaml)',  # pragma: no mutate (help text)
-    )
-    parser.add_argument(
-        '--executor', choices=EXECUTORS, default='serial',
-        help='where the missions fly (default: serial)',  # pragma: no mutate (help text)
-    )
-    parser.add_argument(
-        '--workers', type=int, default=None,
-        help='processes of the processes executor or of a local '  # pragma: no mutate (help text)
-        'Dask cluster (default: one per CPU)',  # pragma: no mutate (help text)
-    )
-    parser.add_argument(
-        '--scheduler', default=None,
-        help='address of a running Dask scheduler, e.g. '  # pragma: no mutate (help text)
-        'tcp://127.0.0.1:8786 (with --executor dask)',  # pragma: no mutate (help text)
-    )
-    parser.add_argument(
-        '--out', default='out',
-        help='output folder (default: out)',  # pragma: no mutate (help text)
-    )
-    parser.add_argument(
-        '--axes', default=None,
-        help='heat-map axes, one or two grid settings separated '  # pragma: no mutate (help text)
-        "by a comma (default: the file's axes, else the first "  # pragma: no mutate (help text)
-        'two grid settings)',  # pragma: no mutate (help text)
-    )
-    parser.add_argument(
-        '--progress', action=argparse.BooleanOptionalAction, default=None,
-        help='progress bar on stderr (default: when stderr is a '  # pragma: no mutate (help text)
-        'terminal)',  # pragma: no mutate (help text)
-    )
+    parser = argparse.ArgumentParser(prog='sweep', description=_HELP['description'])
+    parser.add_argument('file', help=_HELP['file'])
+    parser.add_argument('--executor', choices=EXECUTORS, default='serial',
+                        help=_HELP['executor'])
+    parser.add_argument('--workers', type=int, default=None, help=_HELP['workers'])
+    parser.add_argument('--scheduler', default=None, help=_HELP['scheduler'])
+    parser.add_argument('--out', default='out', help=_HELP['out'])
+    parser.add_argument('--axes', default=None, help=_HELP['axes'])
+    parser.add_argument('--progress', action=argparse.BooleanOptionalAction, default=None,
+                        help=_HELP['progress'])
     return parser.parse_args(argv)
 
 

@@ -388,3 +388,16 @@ def test_a_mission_that_fails_or_an_interrupt_exits_with_its_code(sweep_file, tm
     captured = capsys.readouterr()
     assert (captured.out, captured.err) == ('', BANNER.format('serial') + message)
     assert not os.path.exists(tmp_path / 'o')
+
+
+def test_the_help_describes_the_command_and_every_option(capsys):
+    """``sweep --help`` prints the description and each option's text (a user reads them)."""
+    with pytest.raises(SystemExit) as done:
+        sweep.parse_args(['--help'])
+    assert done.value.code == 0
+    printed = ' '.join(capsys.readouterr().out.split())      # argparse re-wraps the lines
+    for name, text in sweep._HELP.items():
+        assert ' '.join(text.split()) in printed, name
+    for option in ('--executor', '--workers', '--scheduler', '--out', '--axes',
+                   '--progress', '--no-progress'):
+        assert option in printed
