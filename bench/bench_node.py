@@ -15,10 +15,11 @@ this process sends Odometry with a unique stamp and times the answer that carrie
   (guidance, echo, echo, guidance, ...): p50, p90, p99, max and the ratios to the echo.
 - Node CPU per message (psutil user+sys of the node process over a windowed stream).
 - Sustained rate: guidance and echo climb a ladder of odometry rates together (125 Hz to
-  8 kHz in 19 % steps, 2 s each, answers counted against messages sent): each one's
-  highest rate with no dropped answer, and their ratio (issue 13, item 5: >= 0.9). The
-  measurer's achieved send rate is reported too: above it the sender, not the node, is
-  the limit.
+  8 kHz in 19 % steps, 2 s each, answers counted against messages sent), then each one
+  climbs on from its last passed rung in 4.4 % steps up to the rung it failed (a 19 %
+  step cannot resolve a 0.9 ratio): each one's highest rate with no dropped answer, and
+  their ratio (issue 13, item 5: >= 0.9). The measurer's achieved send rate is reported
+  too: above it the sender, not the node, is the limit.
 - Where the time goes at the limit: with py-spy (full size), a windowed stream to each
   node is sampled and its main thread's busy time split by activity (``profiling.py``),
   scaled by its CPU per message.
@@ -221,10 +222,41 @@ def rate_run(m: harness.Measurer, name: str, rate: float, duration: float,
 #: The rate ladder, Hz: 2^(1/4) steps (19 %) from 125 Hz to 8 kHz (a loaded 2-core
 #: machine may not send 500 Hz steadily: the ladder must start below that).
 RATE_LADDER = [round(125.0 * 2.0 ** (k / 4.0)) for k in range(25)]
+#: The fine steps between a passed rung and the next one: 2^(1/16) (4.4 %).
+FINE_STEPS = 4
+
+
+def _climb(m: harness.Measurer, rungs: Dict[str, List[float]], duration: float,
+           attempts: int, runs: Dict[str, List[Dict[str, Any]]],
+           best: Dict[str, Optional[float]], stopped_by: Dict[str, Optional[str]]) -> None:
+    """
+    Climb each target's own rungs together, one rung of each per step (rate_ladder).
+
+    Updates ``runs``, ``best`` and ``stopped_by`` in place; a target whose rungs run out
+    keeps ``stopped_by`` as it was.
+    """
+    climbing = [name for name in rungs if rungs[name]]
+    i = 0
+    while climbing:
+        for name in (list(climbing) if i % 2 == 0 else climbing[::-1]):
+            rate = rungs[name][i]
+            for _ in range(attempts):
+                run = rate_run(m, name, rate, duration)
+                runs[name].append(run)
+                if run['dropped'] == 0 or not run['sender_kept_up']:
+                    break
+            if run['sender_kept_up'] and run['dropped'] == 0:
+                best[name] = rate
+                if i + 1 == len(rungs[name]):
+                    climbing.remove(name)
+            else:
+                stopped_by[name] = 'sender' if not run['sender_kept_up'] else 'dropped'
+                climbing.remove(name)
+        i += 1
 
 
 def rate_ladder(m: harness.Measurer, names: Sequence[str], rates: Sequence[float],
-                duration: float, attempts: int = 2) -> Dict[str, Any]:
+                duration: float, attempts: int = 2, fine_steps: int = 0) -> Dict[str, Any]:
     """
     Find each target's highest odometry rate with no dropped answer, in one run.
 
@@ -233,28 +265,25 @@ def rate_ladder(m: harness.Measurer, names: Sequence[str], rates: Sequence[float
     passed when one of ``attempts`` runs has no dropped answer (a second run only after
     a failure: a scheduling hiccup of the shared machine is not the node's limit); a
     target stops at its first failed rate. When the sender could not keep the rate, the
-    target stops too, limited by the sender.
+    target stops too, limited by the sender. With ``fine_steps`` > 1, each target that
+    dropped answers then climbs again, together, from its last passed rate toward the
+    rate it failed in ``fine_steps`` equal ratio steps (the last of which is that rate).
     """
     runs: Dict[str, List[Dict[str, Any]]] = {name: [] for name in names}
     best: Dict[str, Optional[float]] = dict.fromkeys(names)
     stopped_by: Dict[str, Optional[str]] = dict.fromkeys(names)
-    climbing = list(names)
-    for i, rate in enumerate(rates):
-        for name in (list(climbing) if i % 2 == 0 else climbing[::-1]):
-            for _ in range(attempts):
-                run = rate_run(m, name, rate, duration)
-                runs[name].append(run)
-                if run['dropped'] == 0 or not run['sender_kept_up']:
-                    break
-            if run['sender_kept_up'] and run['dropped'] == 0:
-                best[name] = rate
-            else:
-                stopped_by[name] = 'sender' if not run['sender_kept_up'] else 'dropped'
-                climbing.remove(name)
-        if not climbing:
-            break
-    for name in climbing:
-        stopped_by[name] = 'top of the ladder'
+    _climb(m, {name: list(rates) for name in names}, duration, attempts, runs, best,
+           stopped_by)
+    for name in names:
+        if stopped_by[name] is None:
+            stopped_by[name] = 'top of the ladder'
+    fine: Dict[str, List[float]] = {}
+    for name in names:
+        k = rates.index(best[name]) if best[name] in rates else -1
+        if fine_steps > 1 and stopped_by[name] == 'dropped' and 0 <= k < len(rates) - 1:
+            step = (rates[k + 1] / rates[k]) ** (1.0 / fine_steps)
+            fine[name] = [round(rates[k] * step ** j) for j in range(1, fine_steps)]
+    _climb(m, fine, duration, attempts, runs, best, stopped_by)
     return {'runs': runs, 'max_sustained_rate_hz': best, 'stopped_by': stopped_by}
 
 
@@ -293,7 +322,8 @@ def run(quick: bool = False, results_dir: Optional[str] = None,
         ratios_iface = {k: common.ratio(stats['guidance'][k], stats['echo_interface'][k])
                         for k in ('p50', 'p90', 'p99', 'max', 'mean')}
         block_ratio = paired_block_ratio(lat, 'guidance', 'echo')
-        ladder = rate_ladder(m, ('echo', 'guidance'), rates, duration, attempts)
+        ladder = rate_ladder(m, ('echo', 'guidance'), rates, duration, attempts,
+                             0 if quick else FINE_STEPS)
         rate_runs = ladder['runs']
         sustained = ladder['max_sustained_rate_hz']
         echo_cost = stream(m, 'echo', echo_stream, proc=echo)

@@ -107,3 +107,57 @@ def test_summary_command_prints_the_markdown_table(tmp_path, capsys):
 def test_summary_command_fails_without_results(tmp_path, capsys):
     assert summarize.main([str(tmp_path)]) == 1
     assert 'no benchmark results' in capsys.readouterr().err
+
+
+def _fake_node_ladder(monkeypatch, limits, sender_limit=float('inf'), fine_steps=4):
+    """Run bench_node.rate_ladder on fake nodes that drop answers above their limit, Hz."""
+    import bench_node
+    calls = []
+
+    def rate_run(m, name, rate, duration):
+        calls.append((name, rate))
+        return {'rate_hz': rate, 'dropped': int(rate > limits[name]),
+                'sender_kept_up': rate <= sender_limit}
+    monkeypatch.setattr(bench_node, 'rate_run', rate_run)
+    ladder = bench_node.rate_ladder(None, tuple(limits), bench_node.RATE_LADDER, 2.0,
+                                    attempts=2, fine_steps=fine_steps)
+    return ladder, calls
+
+
+def test_rate_ladder_refines_between_the_last_passed_and_the_failed_rung(monkeypatch):
+    import bench_node
+    ladder, calls = _fake_node_ladder(monkeypatch, {'echo': 2300.0, 'guidance': 2200.0})
+    best = ladder['max_sustained_rate_hz']
+    rungs = bench_node.RATE_LADDER
+    k = rungs.index(2000)               # both pass 2000 and fail the next rung, 2378
+    assert rungs[k + 1] == 2378
+    step = (rungs[k + 1] / rungs[k]) ** 0.25
+    fine = [round(2000 * step ** j) for j in (1, 2, 3)]
+    assert fine == [2088, 2181, 2277]
+    assert best == {'echo': 2277, 'guidance': 2181}
+    assert ladder['stopped_by'] == {'echo': 'dropped', 'guidance': 'dropped'}
+    # a failed rate is tried twice, a passed one once; nobody runs above its failure
+    assert calls.count(('guidance', 2378)) == 2
+    assert calls.count(('guidance', 2277)) == 2
+    assert calls.count(('guidance', 2181)) == 1
+    assert not [c for c in calls if c[1] > 2378]
+    # the two climbs alternate the order of the targets at each step
+    assert calls.index(('echo', 2088)) < calls.index(('guidance', 2088))
+    assert calls.index(('guidance', 2181)) < calls.index(('echo', 2181))
+    # a 19 % ladder alone would call these two nodes equal
+    coarse, _ = _fake_node_ladder(monkeypatch, {'echo': 2300.0, 'guidance': 2200.0},
+                                  fine_steps=0)
+    assert coarse['max_sustained_rate_hz'] == {'echo': 2000, 'guidance': 2000}
+
+
+def test_rate_ladder_does_not_refine_a_sender_limit_or_the_top(monkeypatch):
+    import bench_node
+    ladder, calls = _fake_node_ladder(monkeypatch, {'echo': 1e9, 'guidance': 1500.0},
+                                      sender_limit=3000.0)
+    assert ladder['stopped_by'] == {'echo': 'sender', 'guidance': 'dropped'}
+    assert ladder['max_sustained_rate_hz'] == {'echo': 2828, 'guidance': 1477}
+    assert [c for c in calls if c[0] == 'echo'][-1] == ('echo', 3364)
+    assert calls.count(('echo', 3364)) == 1
+    top, _ = _fake_node_ladder(monkeypatch, {'echo': 1e9, 'guidance': 1e9})
+    assert top['stopped_by'] == {'echo': 'top of the ladder', 'guidance': 'top of the ladder'}
+    assert top['max_sustained_rate_hz']['echo'] == bench_node.RATE_LADDER[-1]
