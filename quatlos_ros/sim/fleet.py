@@ -497,14 +497,8 @@ class _Fleet:
             e = np.minimum(np.maximum(command[1:] - a0[1:], -self.fin_step), self.fin_step)
             a1[1:] = a0[1:] + e
             a_mid[1:] = a0[1:] + 0.5 * e
-        current = None if self.still_water else self.current
-        f = self.model.derivative
-        s = self.s
-        k1 = f(s, a0, current)
-        k2 = f(s + (0.5 * h) * k1, a_mid, current)
-        k3 = f(s + (0.5 * h) * k2, a_mid, current)
-        k4 = f(s + h * k3, a1, current)
-        s = s + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        s = self.model.rk4_step(self.s, a0, a_mid, a1,
+                                None if self.still_water else self.current, h)
         th, q = s[3], s[8]
         max_pitch = p.max_pitch
         high, low = th > max_pitch, th < -max_pitch

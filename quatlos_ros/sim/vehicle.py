@@ -804,15 +804,26 @@ def model(params: Optional[VehicleParameters] = None) -> VehicleModel:
 #: The monomials of the 5-DOF forces over a fleet (:class:`BatchModel`), one row each:
 #: the relative velocities nu_r = (u_r, v_r, w_r, q, r), their x|x|, |u_r| (v_r, w_r, q, r),
 #: u_r (v_r, w_r, q, r), q (v_r, w_r, q, r), r v_r, r^2, the fin terms u_r|u_r| (dr, ds),
-#: u_r|u_r| (dr^2, ds^2), the thrust, sin and cos theta; the strip cross-flow forces after
-#: them when the plant has them (Y, N, Z, M).
+#: u_r|u_r| (dr^2, ds^2), the thrust, cos and sin of theta and psi (the psi rows carry no
+#: force: the stage's trigonometry, kept for the kinematics); the strip cross-flow forces
+#: after them when the plant has them (Y, N, Z, M).
 BATCH_TERMS = ('u_r', 'v_r', 'w_r', 'q', 'r',
                'u_r|u_r|', 'v_r|v_r|', 'w_r|w_r|', 'q|q|', 'r|r|',
                '|u_r|v_r', '|u_r|w_r', '|u_r|q', '|u_r|r',
                'u_r v_r', 'u_r w_r', 'u_r q', 'u_r r',
                'q v_r', 'q w_r', 'q^2', 'q r', 'r v_r', 'r^2',
-               'fin dr', 'fin ds', 'fin dr^2', 'fin ds^2', 'T', 'sin theta', 'cos theta',
+               'fin dr', 'fin ds', 'fin dr^2', 'fin ds^2', 'T',
+               'cos theta', 'cos psi', 'sin theta', 'sin psi',
                'Y_cf', 'N_cf', 'Z_cf', 'M_cf')
+#: The terms of the current's rate in body axes, after the forces when there is a current:
+#: nu_c' = -omega x nu_c with omega = (p, q, r), p = -r tan(theta) (zero roll), so
+#: (u_r, v_r, w_r)' = nu' + (r v_c - q w_c, -r tan(theta) w_c - r u_c,
+#: q u_c + r tan(theta) v_c). Added as they are, not through M^-1.
+CURRENT_TERMS = ('q u_c', 'q v_c', 'q w_c', 'r u_c', 'r v_c', 'r w_c',
+                 'r tan(theta) v_c', 'r tan(theta) w_c')
+_CURRENT_RATE = {'q w_c': (0, -1.0), 'r v_c': (0, 1.0), 'r u_c': (1, -1.0),
+                 'r tan(theta) w_c': (1, -1.0), 'q u_c': (2, 1.0),
+                 'r tan(theta) v_c': (2, 1.0)}
 
 
 def _force_matrix(p: VehicleParameters) -> np.ndarray:
@@ -864,16 +875,20 @@ class BatchModel:
     """
     The 5-DOF model over a fleet of N vehicles of one plant: states (10, N) at once.
 
-    :meth:`derivative` is :meth:`VehicleModel.derivative` column by column, with the
-    forces as one matrix product ``M^-1 F @ terms`` (:data:`BATCH_TERMS`) instead of a
-    sum per row: equal to rounding (the sums are grouped differently), a few dozen numpy
-    operations whatever N.
+    :meth:`derivative` is :meth:`VehicleModel.derivative` column by column, and
+    :meth:`rk4_step` the RK4 of :func:`_stepper` over given actuator positions, with the
+    forces (and the current's rate) as one matrix product ``gain @ terms``
+    (:data:`BATCH_TERMS`, :data:`CURRENT_TERMS`) instead of a sum per row: equal to
+    rounding (the sums are grouped differently), a few dozen numpy operations per stage
+    whatever N. The dynamics do not depend on the position, so an RK4 step evaluates the
+    position rates of its four stages together, once, after them.
     """
 
-    __slots__ = ('params', 'gain', 'strip', '_terms')
+    __slots__ = ('params', 'gain', 'gain_still_water', 'strip', '_n', '_terms', '_trig',
+                 '_stages', '_rates', '_abs', '_nu_c', '_rotated', '_pair', '_scratch')
 
     def __init__(self, params: VehicleParameters) -> None:
-        """Precompute ``M^-1 F`` (the off-block zeros of ``M^-1`` exact)."""
+        """Precompute ``gain = [M^-1 F, current rate]`` (the off-block zeros of M^-1 exact)."""
         p = params
         self.params = p
         minv = np.linalg.inv(_mass_matrix(p))
@@ -881,9 +896,106 @@ class BatchModel:
         blocks[np.ix_((0, 2, 3), (0, 2, 3))] = True
         blocks[np.ix_((1, 4), (1, 4))] = True
         self.strip = p.crossflow_coefficient > 0.0 and p.crossflow_half_length > 0.0
-        gain = np.where(blocks, minv, 0.0) @ _force_matrix(p)
-        self.gain = gain if self.strip else np.ascontiguousarray(gain[:, :31])
-        self._terms = None
+        forces = np.where(blocks, minv, 0.0) @ _force_matrix(p)
+        if not self.strip:
+            forces = forces[:, :BATCH_TERMS.index('Y_cf')]
+        rate = np.zeros((5, len(CURRENT_TERMS)))
+        for name, (row, sign) in _CURRENT_RATE.items():
+            rate[row, CURRENT_TERMS.index(name)] = sign
+        self.gain = np.ascontiguousarray(np.hstack((forces, rate)))
+        self.gain_still_water = np.ascontiguousarray(forces)    # its terms: a prefix
+        self._n = -1
+
+    def _buffers(self, n: int) -> None:
+        """Size the work arrays for ``n`` vehicles (kept while the fleet's size is)."""
+        self._n = n
+        self._terms = np.zeros((self.gain.shape[1], n))
+        self._trig = np.empty((4, 4, n))        # per stage: cos theta, cos psi, sin ...
+        self._stages = np.empty((4, 7, n))      # per stage: theta, psi, u, v, w, q, r
+        self._rates = np.empty((4, 10, n))      # per stage: the state derivative
+        self._abs = np.empty((5, n))
+        self._nu_c = np.zeros((5, n))           # (u_c, v_c, w_c, 0, 0): the current, body
+        self._rotated = np.empty((4, n))        # -d_c, t_1, d_c, v_c (see _stage)
+        self._pair = np.empty((2, n))           # (e_c, -n_c)
+        self._scratch = np.empty((3, 2, n))
+
+    def _stage(self, k: int, actuators: np.ndarray, current: Optional[np.ndarray]) -> None:
+        """
+        Stage ``k``'s dynamics: ``_rates[k, 3:]`` from ``_stages[k]`` (MATH.md §7).
+
+        Its cos / sin of theta, psi go to ``_trig[k]`` (the kinematics, :meth:`_positions`).
+        """
+        y, trig, terms = self._stages[k], self._trig[k], self._terms
+        np.cos(y[0:2], out=trig[0:2])
+        np.sin(y[0:2], out=trig[2:4])
+        cth, cps, sth, sps = trig
+        i = BATCH_TERMS.index('cos theta')
+        terms[i:i + 4] = trig
+        v_r = terms[0:5]
+        if current is None:
+            v_r[...] = y[2:7]
+            gain = self.gain_still_water
+        else:
+            # nu_c = R^T v_c in two plane rotations: (t_1, v_c) by -psi of (n_c, e_c),
+            # then (u_c, w_c) by theta of (t_1, d_c); _rotated holds -d_c, t_1, d_c, v_c
+            a, b = self._scratch[0], self._scratch[1]
+            rotated, nu_c = self._rotated, self._nu_c
+            np.multiply(cps, current[0:2], out=a)
+            np.multiply(sps, self._pair, out=b)
+            np.add(a, b, out=rotated[1:4:2])
+            np.multiply(cth, rotated[1:3], out=a)
+            np.multiply(sth, rotated[0:2], out=b)
+            np.add(a, b, out=nu_c[0:3:2])
+            nu_c[1] = rotated[3]
+            np.subtract(y[2:7], nu_c, out=v_r)
+            gain = self.gain
+            j = self.gain_still_water.shape[1]
+            np.multiply(y[5:7, None], nu_c[None, 0:3],
+                        out=terms[j:j + 6].reshape(2, 3, self._n))
+            r_tan = self._scratch[2, 0]
+            np.multiply(y[6], sth, out=r_tan)
+            np.divide(r_tan, cth, out=r_tan)
+            np.multiply(r_tan, nu_c[1:3], out=terms[j + 6:j + 8])
+        magnitude = self._abs
+        np.abs(v_r, out=magnitude)
+        np.multiply(magnitude, v_r, out=terms[5:10])
+        np.multiply(magnitude[0], v_r[1:], out=terms[10:14])
+        np.multiply(v_r[0], v_r[1:], out=terms[14:18])
+        np.multiply(v_r[3], v_r[1:], out=terms[18:22])
+        np.multiply(v_r[4], v_r[1:5:3], out=terms[22:24])
+        np.multiply(terms[5], actuators[1:], out=terms[24:26])
+        np.multiply(terms[24:26], actuators[1:], out=terms[26:28])
+        terms[28] = actuators[0]
+        if self.strip:
+            k_cf, a_cf = self.params.crossflow_coefficient, self.params.crossflow_half_length
+            force, moment = strip_crossflow_batch(v_r[1:3], np.array((v_r[4], -v_r[3])),
+                                                  k_cf, a_cf)
+            i = BATCH_TERMS.index('Y_cf')
+            terms[i], terms[i + 2] = force
+            terms[i + 1], terms[i + 3] = moment
+        out = self._rates[k]
+        np.matmul(gain, terms[:gain.shape[1]], out=out[5:10])
+        out[3] = y[5]                   # theta' = q, psi' = r / cos(theta)
+        np.divide(y[6], cth, out=out[4])
+
+    def _positions(self, stages: int) -> None:
+        """Write the position rates of stages ``0..stages-1``: (x, y, z)' = R (u, v, w)."""
+        trig, y, out = self._trig[:stages], self._stages[:stages], self._rates[:stages]
+        cth, cps, sth, sps = trig[:, 0], trig[:, 1], trig[:, 2], trig[:, 3]
+        u, v, w = y[:, 2], y[:, 3], y[:, 4]
+        uh = cth * u + sth * w          # kinematics, eqs. (4)-(8)
+        out[:, 0] = cps * uh - sps * v
+        out[:, 1] = sps * uh + cps * v
+        out[:, 2] = cth * w - sth * u
+
+    def _prepare(self, n: int, current: Optional[np.ndarray]) -> None:
+        if n != self._n:
+            self._buffers(n)
+        if current is not None:
+            self._rotated[0] = -current[2]
+            self._rotated[2] = current[2]
+            self._pair[0] = current[1]
+            self._pair[1] = -current[0]
 
     def derivative(self, s: np.ndarray, actuators: np.ndarray,
                    current: Optional[np.ndarray] = None) -> np.ndarray:
@@ -893,62 +1005,34 @@ class BatchModel:
         ``actuators`` (3, N): thrust N, rudder rad, stern plane rad; ``current`` (3, N)
         NED m/s, or None for still water.
         """
-        n = s.shape[1]
-        terms = self._terms
-        if terms is None or terms.shape[1] != n:
-            terms = self._terms = np.empty((self.gain.shape[1], n))
-        trig_c, trig_s = np.cos(s[3:5]), np.sin(s[3:5])
-        cth, cps = trig_c
-        sth, sps = trig_s
-        nu = s[5:]
-        if current is None:
-            v_r = nu
-        else:
-            cn, ce, cd = current
-            # current in body axes nu_c = R^T v_c; its rate -omega x nu_c, p = -r tan theta
-            t1 = cps * cn + sps * ce
-            uc = cth * t1 - sth * cd
-            vc = cps * ce - sps * cn
-            wc = sth * t1 + cth * cd
-            v_r = nu.copy()
-            v_r[0] -= uc
-            v_r[1] -= vc
-            v_r[2] -= wc
-        terms[0:5] = v_r
-        magnitude = np.abs(v_r)
-        np.multiply(magnitude, v_r, out=terms[5:10])
-        np.multiply(magnitude[0], v_r[1:], out=terms[10:14])
-        np.multiply(v_r[0], v_r[1:], out=terms[14:18])
-        np.multiply(v_r[3], v_r[1:], out=terms[18:22])
-        np.multiply(v_r[4], v_r[1], out=terms[22])
-        np.multiply(v_r[4], v_r[4], out=terms[23])
-        np.multiply(terms[5], actuators[1:], out=terms[24:26])
-        np.multiply(terms[24:26], actuators[1:], out=terms[26:28])
-        terms[28] = actuators[0]
-        terms[29] = sth
-        terms[30] = cth
-        if self.strip:
-            k, a = self.params.crossflow_coefficient, self.params.crossflow_half_length
-            force, moment = strip_crossflow_batch(v_r[1:3], np.array((v_r[4], -v_r[3])),
-                                                  k, a)
-            terms[31], terms[33] = force
-            terms[32], terms[34] = moment
-        out = np.empty_like(s)
-        acc = self.gain @ terms
-        u, v, w, q, r = nu
-        if current is not None:
-            pe = -r * sth / cth
-            acc[0] += r * vc - q * wc
-            acc[1] += pe * wc - r * uc
-            acc[2] += q * uc - pe * vc
-        out[5:] = acc
-        uh = cth * u + sth * w      # kinematics, eqs. (4)-(8)
-        out[0] = cps * uh - sps * v
-        out[1] = sps * uh + cps * v
-        out[2] = cth * w - sth * u
-        out[3] = q
-        out[4] = r / cth
-        return out
+        self._prepare(s.shape[1], current)
+        self._stages[0] = s[3:]
+        self._stage(0, actuators, current)
+        self._positions(1)
+        return self._rates[0].copy()
+
+    def rk4_step(self, s: np.ndarray, a0: np.ndarray, a_mid: np.ndarray, a1: np.ndarray,
+                 current: Optional[np.ndarray], h: float) -> np.ndarray:
+        """
+        Return the states (10, N) one RK4 step of ``h`` s after ``s`` (MATH.md §7).
+
+        The actuator positions (3, N) at the step's start, middle and end: ``a0``,
+        ``a_mid``, ``a1``; ``current`` as for :meth:`derivative`, held over the step.
+        """
+        self._prepare(s.shape[1], current)
+        stages, rates = self._stages, self._rates
+        y0 = s[3:]
+        stages[0] = y0
+        self._stage(0, a0, current)
+        np.add(y0, (0.5 * h) * rates[0, 3:], out=stages[1])
+        self._stage(1, a_mid, current)
+        np.add(y0, (0.5 * h) * rates[1, 3:], out=stages[2])
+        self._stage(2, a_mid, current)
+        np.add(y0, h * rates[2, 3:], out=stages[3])
+        self._stage(3, a1, current)
+        self._positions(4)
+        k1, k2, k3, k4 = rates
+        return s + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
 
 
 def _model_of(model_or_params: Union[VehicleModel, VehicleParameters, None]) -> VehicleModel:

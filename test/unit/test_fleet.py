@@ -278,6 +278,69 @@ def test_the_batch_model_is_the_scalar_model_column_by_column(
     np.testing.assert_allclose(still[:, 0], expected[1], rtol=1e-12, atol=1e-12)
 
 
+def _scalar_rk4(scalar, state, a0, a_mid, a1, current, h):
+    """RK4 of the scalar model's derivative over given actuator positions (the oracle)."""
+    def f(x, a):
+        return np.array(scalar.derivative(*x[3:], *a, *current))
+    x = np.array(state, dtype=float)
+    k1 = f(x, a0)
+    k2 = f(x + 0.5 * h * k1, a_mid)
+    k3 = f(x + 0.5 * h * k2, a_mid)
+    k4 = f(x + h * k3, a1)
+    return x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+@settings(max_examples=30, deadline=None)
+@given(states=st.lists(st.tuples(_number(-50, 50), _number(-50, 50), _number(0, 30), _angle,
+                                 _number(-3.2, 3.2), _number(-0.5, 2.5), _number(-0.5, 0.5),
+                                 _number(-0.5, 0.5), _rate, _rate), min_size=1, max_size=4),
+       actuators=st.tuples(_number(-5, 10), _number(-0.3, 0.3), _number(-0.3, 0.3)),
+       current=st.tuples(_number(-0.5, 0.5), _number(-0.5, 0.5), _number(-0.2, 0.2)),
+       plant=st.sampled_from(sorted(_PLANTS)))
+def test_the_batch_rk4_step_is_the_scalar_models_rk4_column_by_column(
+        states, actuators, current, plant):
+    scalar, batch = vehicle.model(_PLANTS[plant]), vehicle.BatchModel(_PLANTS[plant])
+    h = 0.02
+    a0 = np.array(actuators)
+    a_mid = a0 * np.array([1.1, 0.5, -0.5])       # the positions differ at each stage time
+    a1 = a0 * np.array([1.2, 0.0, -1.0])
+    n = len(states)
+    s = np.array(states, dtype=float).T
+    # every other column in still water: the current is per column
+    currents = [current if j % 2 == 0 else (0.0, 0.0, 0.0) for j in range(n)]
+    for c in (np.array(currents).T, None):
+        got = batch.rk4_step(s, *(np.tile(a[:, None], n) for a in (a0, a_mid, a1)), c, h)
+        for j in range(n):
+            expected = _scalar_rk4(scalar, states[j], a0, a_mid, a1,
+                                   (0.0, 0.0, 0.0) if c is None else currents[j], h)
+            np.testing.assert_allclose(got[:, j], expected, rtol=1e-11, atol=1e-11)
+        assert got is not s
+        np.testing.assert_array_equal(s, np.array(states, dtype=float).T)   # s untouched
+
+
+def test_the_batch_model_resizes_and_forgets_the_current_between_calls():
+    """One model, fleets of other sizes and with and without a current, in any order."""
+    p = _PLANTS['remus100']
+    batch, scalar = vehicle.BatchModel(p), vehicle.model(p)
+    state = (1.0, 2.0, 3.0, 0.2, 0.5, 1.4, 0.1, -0.05, 0.02, -0.03)
+    a = (8.0, 0.1, -0.05)
+    current = (0.3, -0.2, 0.1)
+    with_current = scalar.derivative(*state[3:], *a, *current)
+    still = scalar.derivative(*state[3:], *a, 0.0, 0.0, 0.0)
+    for n, c in ((3, current), (2, None), (3, None), (1, current), (2, current), (1, None)):
+        s = np.tile(np.array(state)[:, None], n)
+        actuators = np.tile(np.array(a)[:, None], n)
+        got = batch.derivative(s, actuators, None if c is None else
+                               np.tile(np.array(c)[:, None], n))
+        expected = still if c is None else with_current
+        assert got.shape == (10, n)
+        for j in range(n):
+            np.testing.assert_allclose(got[:, j], expected, rtol=1e-12, atol=1e-12)
+        again = batch.derivative(s, actuators)
+        assert again is not got            # a new array each call, not the model's buffer
+        np.testing.assert_allclose(again[:, 0], still, rtol=1e-12, atol=1e-12)
+
+
 @settings(max_examples=60, deadline=None)
 @given(v=_number(-2.0, 2.0), r=_number(-2.0, 2.0))
 def test_the_strip_cross_flow_over_arrays_is_the_scalar_integral(v, r):
