@@ -815,6 +815,8 @@ BATCH_TERMS = ('u_r', 'v_r', 'w_r', 'q', 'r',
                'fin dr', 'fin ds', 'fin dr^2', 'fin ds^2', 'T',
                'cos theta', 'cos psi', 'sin theta', 'sin psi',
                'Y_cf', 'N_cf', 'Z_cf', 'M_cf')
+#: The stages of one RK4 step (:meth:`BatchModel.rk4_step`).
+_RK4_STAGES = 4
 #: The terms of the current's rate in body axes, after the forces when there is a current:
 #: nu_c' = -omega x nu_c with omega = (p, q, r), p = -r tan(theta) (zero roll), so
 #: (u_r, v_r, w_r)' = nu' + (r v_c - q w_c, -r tan(theta) w_c - r u_c,
@@ -885,18 +887,20 @@ class BatchModel:
     """
 
     __slots__ = ('params', 'gain', 'gain_still_water', 'strip', '_n', '_terms', '_trig',
-                 '_stages', '_rates', '_abs', '_nu_c', '_rotated', '_pair', '_scratch')
+                 '_stages', '_rates', '_abs', '_nu_c', '_rotated', '_pair', '_products',
+                 '_r_tan')
 
     def __init__(self, params: VehicleParameters) -> None:
-        """Precompute ``gain = [M^-1 F, current rate]`` (the off-block zeros of M^-1 exact)."""
+        """
+        Precompute ``gain = [M^-1 F, current rate]``.
+
+        ``M^-1`` keeps the zero blocks of ``M`` ({u, w, q} against {v, r}) exactly: the LU
+        factorisation moves no value across them (0 times a pivot row adds nothing).
+        """
         p = params
         self.params = p
-        minv = np.linalg.inv(_mass_matrix(p))
-        blocks = np.zeros((5, 5), dtype=bool)
-        blocks[np.ix_((0, 2, 3), (0, 2, 3))] = True
-        blocks[np.ix_((1, 4), (1, 4))] = True
         self.strip = p.crossflow_coefficient > 0.0 and p.crossflow_half_length > 0.0
-        forces = np.where(blocks, minv, 0.0) @ _force_matrix(p)
+        forces = np.linalg.inv(_mass_matrix(p)) @ _force_matrix(p)
         if not self.strip:
             forces = forces[:, :BATCH_TERMS.index('Y_cf')]
         rate = np.zeros((5, len(CURRENT_TERMS)))
@@ -910,14 +914,18 @@ class BatchModel:
         """Size the work arrays for ``n`` vehicles (kept while the fleet's size is)."""
         self._n = n
         self._terms = np.zeros((self.gain.shape[1], n))
-        self._trig = np.empty((4, 4, n))        # per stage: cos theta, cos psi, sin ...
-        self._stages = np.empty((4, 7, n))      # per stage: theta, psi, u, v, w, q, r
-        self._rates = np.empty((4, 10, n))      # per stage: the state derivative
+        # per RK4 stage: cos theta, cos psi, sin theta, sin psi; the state's rows 3..9
+        # (theta, psi, u, v, w, q, r); the state derivative. Zeros, so that a stage not
+        # yet written holds finite numbers (the position rates run over all four).
+        self._trig = np.zeros((_RK4_STAGES, 4, n))
+        self._stages = np.zeros((_RK4_STAGES, 7, n))
+        self._rates = np.zeros((_RK4_STAGES, 10, n))
         self._abs = np.empty((5, n))
         self._nu_c = np.zeros((5, n))           # (u_c, v_c, w_c, 0, 0): the current, body
         self._rotated = np.empty((4, n))        # -d_c, t_1, d_c, v_c (see _stage)
         self._pair = np.empty((2, n))           # (e_c, -n_c)
-        self._scratch = np.empty((3, 2, n))
+        self._products = np.empty((2, 2, n))
+        self._r_tan = np.empty(n)
 
     def _stage(self, k: int, actuators: np.ndarray, current: Optional[np.ndarray]) -> None:
         """
@@ -926,19 +934,19 @@ class BatchModel:
         Its cos / sin of theta, psi go to ``_trig[k]`` (the kinematics, :meth:`_positions`).
         """
         y, trig, terms = self._stages[k], self._trig[k], self._terms
-        np.cos(y[0:2], out=trig[0:2])
-        np.sin(y[0:2], out=trig[2:4])
+        np.cos(y[:2], out=trig[:2])
+        np.sin(y[:2], out=trig[2:])
         cth, cps, sth, sps = trig
         i = BATCH_TERMS.index('cos theta')
         terms[i:i + 4] = trig
         v_r = terms[0:5]
         if current is None:
-            v_r[...] = y[2:7]
+            v_r[...] = y[2:]
             gain = self.gain_still_water
         else:
             # nu_c = R^T v_c in two plane rotations: (t_1, v_c) by -psi of (n_c, e_c),
             # then (u_c, w_c) by theta of (t_1, d_c); _rotated holds -d_c, t_1, d_c, v_c
-            a, b = self._scratch[0], self._scratch[1]
+            a, b = self._products
             rotated, nu_c = self._rotated, self._nu_c
             np.multiply(cps, current[0:2], out=a)
             np.multiply(sps, self._pair, out=b)
@@ -947,22 +955,22 @@ class BatchModel:
             np.multiply(sth, rotated[0:2], out=b)
             np.add(a, b, out=nu_c[0:3:2])
             nu_c[1] = rotated[3]
-            np.subtract(y[2:7], nu_c, out=v_r)
+            np.subtract(y[2:], nu_c, out=v_r)
             gain = self.gain
-            j = self.gain_still_water.shape[1]
-            np.multiply(y[5:7, None], nu_c[None, 0:3],
+            j = self.gain_still_water.shape[1]      # the current's terms come last
+            np.multiply(y[5:, None], nu_c[None, 0:3],
                         out=terms[j:j + 6].reshape(2, 3, self._n))
-            r_tan = self._scratch[2, 0]
+            r_tan = self._r_tan
             np.multiply(y[6], sth, out=r_tan)
             np.divide(r_tan, cth, out=r_tan)
-            np.multiply(r_tan, nu_c[1:3], out=terms[j + 6:j + 8])
+            np.multiply(r_tan, nu_c[1:3], out=terms[j + 6:])
         magnitude = self._abs
         np.abs(v_r, out=magnitude)
         np.multiply(magnitude, v_r, out=terms[5:10])
         np.multiply(magnitude[0], v_r[1:], out=terms[10:14])
         np.multiply(v_r[0], v_r[1:], out=terms[14:18])
         np.multiply(v_r[3], v_r[1:], out=terms[18:22])
-        np.multiply(v_r[4], v_r[1:5:3], out=terms[22:24])
+        np.multiply(v_r[4], v_r[1::3], out=terms[22:24])
         np.multiply(terms[5], actuators[1:], out=terms[24:26])
         np.multiply(terms[24:26], actuators[1:], out=terms[26:28])
         terms[28] = actuators[0]
@@ -974,13 +982,13 @@ class BatchModel:
             terms[i], terms[i + 2] = force
             terms[i + 1], terms[i + 3] = moment
         out = self._rates[k]
-        np.matmul(gain, terms[:gain.shape[1]], out=out[5:10])
+        np.matmul(gain, terms[:gain.shape[1]], out=out[5:])
         out[3] = y[5]                   # theta' = q, psi' = r / cos(theta)
         np.divide(y[6], cth, out=out[4])
 
-    def _positions(self, stages: int) -> None:
-        """Write the position rates of stages ``0..stages-1``: (x, y, z)' = R (u, v, w)."""
-        trig, y, out = self._trig[:stages], self._stages[:stages], self._rates[:stages]
+    def _positions(self) -> None:
+        """Write the position rates of the four stages: (x, y, z)' = R (u, v, w)."""
+        trig, y, out = self._trig, self._stages, self._rates
         cth, cps, sth, sps = trig[:, 0], trig[:, 1], trig[:, 2], trig[:, 3]
         u, v, w = y[:, 2], y[:, 3], y[:, 4]
         uh = cth * u + sth * w          # kinematics, eqs. (4)-(8)
@@ -1008,7 +1016,7 @@ class BatchModel:
         self._prepare(s.shape[1], current)
         self._stages[0] = s[3:]
         self._stage(0, actuators, current)
-        self._positions(1)
+        self._positions()
         return self._rates[0].copy()
 
     def rk4_step(self, s: np.ndarray, a0: np.ndarray, a_mid: np.ndarray, a1: np.ndarray,
@@ -1030,7 +1038,7 @@ class BatchModel:
         self._stage(2, a_mid, current)
         np.add(y0, h * rates[2, 3:], out=stages[3])
         self._stage(3, a1, current)
-        self._positions(4)
+        self._positions()
         k1, k2, k3, k4 = rates
         return s + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
 

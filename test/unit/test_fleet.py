@@ -318,6 +318,32 @@ def test_the_batch_rk4_step_is_the_scalar_models_rk4_column_by_column(
         np.testing.assert_array_equal(s, np.array(states, dtype=float).T)   # s untouched
 
 
+def test_the_batch_gain_keeps_the_mass_matrix_blocks_exactly_apart():
+    """Sway and yaw take nothing from the surge / heave / pitch forces, and the reverse."""
+    for p in _PLANTS.values():
+        gain = vehicle.BatchModel(p).gain
+        col = {name: i for i, name in enumerate(vehicle.BATCH_TERMS)}
+        for name in ('T', 'sin theta', 'cos theta', 'u_r', 'w_r', 'fin ds'):
+            assert gain[1, col[name]] == 0.0 and gain[4, col[name]] == 0.0
+        for name in ('v_r', 'fin dr', 'r|r|'):
+            assert gain[0, col[name]] == gain[2, col[name]] == gain[3, col[name]] == 0.0
+        assert (gain[:, [col['cos psi'], col['sin psi']]] == 0.0).all()
+
+
+def test_a_weak_cross_flow_is_integrated_by_the_batch_model_too():
+    """A cross-flow coefficient below 1 kg/m^2 still counts (the strip is on above 0)."""
+    weak = vehicle.mss_remus100(crossflow_coefficient=0.5)
+    none = vehicle.mss_remus100(crossflow_coefficient=0.0)
+    state = (0.0, 0.0, 5.0, 0.1, 0.3, 1.2, 0.4, -0.3, 0.05, -0.2)
+    a = (10.0, 0.1, -0.1)
+    s, actuators = np.array([state]).T, np.array([a]).T
+    got = vehicle.BatchModel(weak).derivative(s, actuators)[:, 0]
+    np.testing.assert_allclose(got, vehicle.model(weak).derivative(*state[3:], *a, 0, 0, 0),
+                               rtol=1e-12, atol=1e-12)
+    without = vehicle.BatchModel(none).derivative(s, actuators)[:, 0]
+    assert np.abs(got - without).max() > 1e-6
+
+
 def test_the_batch_model_resizes_and_forgets_the_current_between_calls():
     """One model, fleets of other sizes and with and without a current, in any order."""
     p = _PLANTS['remus100']
