@@ -155,9 +155,12 @@ def test_readme_topic_echo_line_prints_the_desired_attitude(vehicle):
         assert abs(sec - time.time()) < 60.0, first
     finally:
         codes = procs.stop_all()
-    # ros2cli turns Ctrl-C into exit code 2 (the signal's number), without a traceback.
+    # ros2cli turns Ctrl-C into exit code 2 (the signal's number), without a traceback;
+    # when rclpy's own SIGINT handler shuts the context down first, the executor raises
+    # ExternalShutdownException instead, which ros2cli exits with as 15 (its cli.py maps
+    # it to SIGTERM's number). Which one wins is a race; both are a clean stop.
     # Earlier tries that gave up before discovery found the type exited 1 by themselves.
-    assert codes[echo.pid] in (0, 2), (codes, read_log(echo))
+    assert codes[echo.pid] in (0, 2, 15), (codes, read_log(echo))
     assert all(code == 1 for pid, code in codes.items() if pid != echo.pid), codes
     assert 'Traceback' not in read_log(echo)
 

@@ -97,8 +97,11 @@ def test_fleet_launch_brings_up_two_namespaced_vehicles_from_one_command(
                    for o in odometry.values())
     assert probe.wait(both_moving, 20.0), read_log(proc)
     for ns, msgs in odometry.items():
-        # Lockstep without /clock: each vehicle's own simulation time, from 0.
-        assert msgs[-1].header.stamp.sec < 1000, msgs[-1].header.stamp
+        # Lockstep without /clock: each vehicle's own simulation time, from 0, not the wall
+        # clock's 1.8e9 s. In lockstep it runs 100+ times faster than the wall clock once
+        # the guidance answers (a completed mission too), so the bound is generous: 1e6 s
+        # of simulation time is hours of this test's wall time away.
+        assert 0 < msgs[-1].header.stamp.sec < 1_000_000, msgs[-1].header.stamp
         # In lockstep a vehicle flies as fast as the round trip allows: on a quick machine
         # the 180 m mission may already be flown (complete) by the time this looks.
         assert probe.wait(lambda: probe.value(f'/{ns}/guidance', diag.GUIDANCE_STATE)
