@@ -14,6 +14,7 @@ Target: a speed-up of at least 8 at about 100 missions.
 """
 
 from dataclasses import replace
+import math
 import statistics
 import sys
 import time
@@ -104,6 +105,48 @@ def peak_memory(specs: Sequence[Any]) -> int:
     return int(peak)
 
 
+def cost_model(points: Sequence[Dict[str, Any]], steps: int,
+               smallest: int = 10) -> Optional[Dict[str, Any]]:
+    """
+    Fit the vectorised wall time per physics step as ``fixed + per_vehicle * missions``.
+
+    Least squares over the fleets of at least ``smallest`` missions (the smaller ones fly
+    fewer kinds of mission: still water only at 1); ``steps``: the physics steps of the
+    longest mission, which the fleet runs to its end. µs; None with fewer than two sizes.
+    """
+    used = [p for p in points if p['missions'] >= smallest]
+    if len(used) < 2:
+        return None
+    n = [float(p['missions']) for p in used]
+    t = [p['vectorized_s'] / steps * 1e6 for p in used]
+    n_mean, t_mean = statistics.fmean(n), statistics.fmean(t)
+    slope = (sum((a - n_mean) * (b - t_mean) for a, b in zip(n, t))
+             / sum((a - n_mean) ** 2 for a in n))
+    return {'fixed_us': t_mean - slope * n_mean, 'per_vehicle_us': slope,
+            'from_missions': [p['missions'] for p in used], 'physics_steps': steps}
+
+
+def size_for_speedup(points: Sequence[Dict[str, Any]], target: float) -> Optional[float]:
+    """
+    Return the fleet size at which the speed-up first reaches ``target``, else None.
+
+    Interpolated linearly in log size and log speed-up between the two measured sizes
+    around it (the measured size itself when one meets it exactly).
+    """
+    ordered = sorted(points, key=lambda p: p['missions'])
+    for lo, hi in zip(ordered, ordered[1:]):
+        if lo['speedup'] >= target:
+            return float(lo['missions'])
+        if hi['speedup'] >= target:
+            f = ((math.log(target) - math.log(lo['speedup']))
+                 / (math.log(hi['speedup']) - math.log(lo['speedup'])))
+            return math.exp(math.log(lo['missions'])
+                            + f * (math.log(hi['missions']) - math.log(lo['missions'])))
+    if ordered and ordered[-1]['speedup'] >= target:
+        return float(ordered[-1]['missions'])
+    return None
+
+
 def _figure(key: str, description: str, value: Optional[float], unit: str,
             baseline: Optional[float], baseline_description: str) -> Dict[str, Any]:
     """Return a headline figure with the baseline measured in the same run."""
@@ -145,10 +188,16 @@ def run(quick: bool = False, results_dir: Optional[str] = None) -> Dict[str, Any
     targets = [common.target(
         f'fleet: speed-up over serial at {largest} missions', at_target['speedup'],
         TARGET_SPEEDUP, '>=')]
+    from quatlos_ros.sim import VehicleSetup
+    steps = int(round(duration * VehicleSetup().physics_rate))
+    cost = cost_model(points, steps)
+    size_at_target = size_for_speedup(points, TARGET_SPEEDUP)
     result = {
         'params': {'sizes': list(sizes), 'max_duration_s': duration, 'quick': quick,
                    'guidance': 'plain LOS, lookahead x current x path length'},
         'speedup_vs_fleet_size': points,
+        'cost_per_physics_step_us': cost,
+        'fleet_size_for_target_speedup': size_at_target,
         'per_vehicle_guidance': mixed,
         'figures': figures,
         'targets': targets,
@@ -163,6 +212,13 @@ def run(quick: bool = False, results_dir: Optional[str] = None) -> Dict[str, Any
     common.print_table('Vectorised fleet against serial runs', rows,
                        ('missions', 'serial s', 'vectorized s', 'speed-up', 'peak B',
                         'max |dp| m', 'same completions'))
+    if cost is not None:
+        print(f"  vectorised cost per physics step: {cost['fixed_us']:.0f} µs fixed + "
+              f"{cost['per_vehicle_us']:.2f} µs per vehicle (fit over "
+              f"{cost['from_missions']} missions)")
+    print('  speed-up of ' + f'{TARGET_SPEEDUP:g} reached at ' + (
+        f'about {size_at_target:.0f} missions' if size_at_target is not None
+        else 'none of the sizes measured'))
     common.print_targets(targets)
     print(f'  -> {path}')
     result['path'] = path

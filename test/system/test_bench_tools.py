@@ -161,3 +161,27 @@ def test_rate_ladder_does_not_refine_a_sender_limit_or_the_top(monkeypatch):
     top, _ = _fake_node_ladder(monkeypatch, {'echo': 1e9, 'guidance': 1e9})
     assert top['stopped_by'] == {'echo': 'top of the ladder', 'guidance': 'top of the ladder'}
     assert top['max_sustained_rate_hz']['echo'] == bench_node.RATE_LADDER[-1]
+
+
+def test_fleet_cost_model_recovers_a_fixed_and_a_per_vehicle_cost():
+    import bench_fleet
+    steps = 3000
+    points = [{'missions': n, 'vectorized_s': (220.0 + 0.7 * n) * 1e-6 * steps}
+              for n in (1, 10, 30, 100, 300)]
+    points[0]['vectorized_s'] = 0.0             # the 1-mission fleet is left out
+    cost = bench_fleet.cost_model(points, steps)
+    assert cost['fixed_us'] == pytest.approx(220.0) and cost['per_vehicle_us'] == \
+        pytest.approx(0.7)
+    assert cost['from_missions'] == [10, 30, 100, 300]
+    assert bench_fleet.cost_model(points[:2], steps) is None
+
+
+def test_fleet_size_for_a_speed_up_interpolates_in_log_log():
+    import bench_fleet
+    points = [{'missions': 300, 'speedup': 8.0 * 3 ** 0.5}, {'missions': 30, 'speedup': 1.4},
+              {'missions': 100, 'speedup': 8.0 / 3 ** 0.5}]
+    # half way in log speed-up between 100 and 300: half way in log size
+    assert bench_fleet.size_for_speedup(points, 8.0) == pytest.approx((100 * 300) ** 0.5)
+    assert bench_fleet.size_for_speedup(points, 1.4) == 30.0
+    assert bench_fleet.size_for_speedup(points, 100.0) is None
+    assert bench_fleet.size_for_speedup([{'missions': 4, 'speedup': 9.0}], 8.0) == 4.0
