@@ -883,7 +883,9 @@ class BatchModel:
     (:data:`BATCH_TERMS`, :data:`CURRENT_TERMS`) instead of a sum per row: equal to
     rounding (the sums are grouped differently), a few dozen numpy operations per stage
     whatever N. The dynamics do not depend on the position, so an RK4 step evaluates the
-    position rates of its four stages together, once, after them.
+    position rates of its four stages together, once, after them. The pitch bound and the
+    yaw wrap of the plant are the caller's (the fleet's physics step). An instance keeps
+    its work arrays between calls: one fleet per instance, not shared between threads.
     """
 
     __slots__ = ('params', 'gain', 'gain_still_water', 'strip', '_n', '_terms', '_trig',
