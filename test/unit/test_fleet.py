@@ -255,12 +255,16 @@ _rate = _number(-0.6, 0.6)
 _PLANTS = {name: vehicle.plant(name) for name in ('remus100', 'mss_remus100')}
 
 
+#: A vehicle state (x, y, z, theta, psi, u, v, w, q, r), actuator positions, a current.
+_STATE = st.tuples(_number(-50, 50), _number(-50, 50), _number(0, 30), _angle,
+                   _number(-3.2, 3.2), _number(-0.5, 2.5), _number(-0.5, 0.5),
+                   _number(-0.5, 0.5), _rate, _rate)
+_ACTUATORS = st.tuples(_number(-5, 10), _number(-0.3, 0.3), _number(-0.3, 0.3))
+_CURRENT = st.tuples(_number(-0.5, 0.5), _number(-0.5, 0.5), _number(-0.2, 0.2))
+
+
 @settings(max_examples=40, deadline=None)
-@given(state=st.tuples(_number(-50, 50), _number(-50, 50), _number(0, 30), _angle,
-                       _number(-3.2, 3.2), _number(-0.5, 2.5), _number(-0.5, 0.5),
-                       _number(-0.5, 0.5), _rate, _rate),
-       actuators=st.tuples(_number(-5, 10), _number(-0.3, 0.3), _number(-0.3, 0.3)),
-       current=st.tuples(_number(-0.5, 0.5), _number(-0.5, 0.5), _number(-0.2, 0.2)),
+@given(state=_STATE, actuators=_ACTUATORS, current=_CURRENT,
        plant=st.sampled_from(sorted(_PLANTS)))
 def test_the_batch_model_is_the_scalar_model_column_by_column(
         state, actuators, current, plant):
@@ -291,12 +295,8 @@ def _scalar_rk4(scalar, state, a0, a_mid, a1, current, h):
 
 
 @settings(max_examples=30, deadline=None)
-@given(states=st.lists(st.tuples(_number(-50, 50), _number(-50, 50), _number(0, 30), _angle,
-                                 _number(-3.2, 3.2), _number(-0.5, 2.5), _number(-0.5, 0.5),
-                                 _number(-0.5, 0.5), _rate, _rate), min_size=1, max_size=4),
-       actuators=st.tuples(_number(-5, 10), _number(-0.3, 0.3), _number(-0.3, 0.3)),
-       current=st.tuples(_number(-0.5, 0.5), _number(-0.5, 0.5), _number(-0.2, 0.2)),
-       plant=st.sampled_from(sorted(_PLANTS)))
+@given(states=st.lists(_STATE, min_size=1, max_size=4), actuators=_ACTUATORS,
+       current=_CURRENT, plant=st.sampled_from(sorted(_PLANTS)))
 def test_the_batch_rk4_step_is_the_scalar_models_rk4_column_by_column(
         states, actuators, current, plant):
     scalar, batch = vehicle.model(_PLANTS[plant]), vehicle.BatchModel(_PLANTS[plant])
