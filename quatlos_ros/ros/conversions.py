@@ -1,5 +1,8 @@
 """
-The one place that converts between ROS messages and the quatlos_ros core types.
+The one place that converts between ROS message objects and the quatlos_ros core types.
+
+(The lockstep path's three messages are read and written as bytes by :mod:`.wire`, which
+hands its odometry fields to :func:`check_odometry` here.)
 
 Conventions (MATH.md §1, REP 103/105 with the marine variant):
 
@@ -36,8 +39,8 @@ import numpy as np
 from ..guidance.path import MAX_COORDINATE
 
 __all__ = [
-    'MAX_COORDINATE', 'MAX_SPEED', 'OdometryRejected', 'OdometryState', 'fill_odometry',
-    'make_odometry',
+    'MAX_COORDINATE', 'MAX_SPEED', 'OdometryFields', 'OdometryRejected', 'OdometryState',
+    'check_odometry', 'fill_odometry', 'make_odometry', 'odometry_fields',
     'make_point_stamped', 'make_quaternion_stamped', 'make_vector3_stamped',
     'msg_to_quaternion', 'nanoseconds_to_stamp', 'odometry_to_state', 'path_to_waypoints',
     'quaternion_to_msg',
@@ -141,24 +144,43 @@ class OdometryRejected(ValueError):
     """Odometry unusable for guidance; ``str(e)`` is the human reason."""
 
 
+#: Odometry as the guidance reads it: stamp (sec, nanosec), frame_id, child_frame_id, the
+#: pose (x, y, z, qx, qy, qz, qw) in message order and the twist (u, v, w, p, q, r).
+OdometryFields = Tuple[int, int, str, str, Tuple[float, ...], Tuple[float, ...]]
+
+
+def odometry_fields(msg: Odometry) -> OdometryFields:
+    """Return the fields of ``msg`` the guidance reads (``wire.read_odometry``'s tuple)."""
+    header, pose, twist = msg.header, msg.pose.pose, msg.twist.twist
+    p, o, v, w = pose.position, pose.orientation, twist.linear, twist.angular
+    return (header.stamp.sec, header.stamp.nanosec, header.frame_id, msg.child_frame_id,
+            (p.x, p.y, p.z, o.x, o.y, o.z, o.w), (v.x, v.y, v.z, w.x, w.y, w.z))
+
+
 def read_odometry(msg: Odometry, max_speed: float = MAX_SPEED) -> Tuple[Vec3, Vec3, Quat]:
     """
-    Read and check an ``Odometry`` in one pass: (position, body_velocity, attitude).
+    Read and check an ``Odometry``: (position, body_velocity, attitude).
 
-    The per-message fast path of the guidance node: every field is read once. Position NED
-    m, body velocity (u, v, w) m/s, attitude normalised (w, x, y, z). Raises
-    :class:`OdometryRejected` for a non-finite field, a position coordinate beyond
+    Position NED m, body velocity (u, v, w) m/s, attitude normalised (w, x, y, z). Raises
+    :class:`OdometryRejected` as :func:`check_odometry` does.
+    """
+    fields = odometry_fields(msg)
+    return check_odometry(fields[4], fields[5], max_speed)
+
+
+def check_odometry(pose: Sequence[float], twist: Sequence[float],
+                   max_speed: float = MAX_SPEED) -> Tuple[Vec3, Vec3, Quat]:
+    """
+    Check an odometry's pose and twist (:data:`OdometryFields` order) in one pass.
+
+    The per-message fast path of the guidance node: every value is read once. Returns
+    (position NED m, body velocity (u, v, w) m/s, attitude normalised (w, x, y, z)).
+    Raises :class:`OdometryRejected` for a non-finite value, a position coordinate beyond
     ``MAX_COORDINATE``, a zero orientation quaternion (norm below 1e-6) or a linear speed
     above ``max_speed`` m/s.
     """
-    pose = msg.pose.pose
-    p = pose.position
-    px, py, pz = p.x, p.y, p.z
-    o = pose.orientation
-    qw, qx, qy, qz = o.w, o.x, o.y, o.z
-    twist = msg.twist.twist
-    lin = twist.linear
-    u, v, w = lin.x, lin.y, lin.z
+    px, py, pz, qx, qy, qz, qw = pose
+    u, v, w, ang_p, ang_q, ang_r = twist
     isfinite = math.isfinite
     if not (isfinite(px) and isfinite(py) and isfinite(pz)):
         raise OdometryRejected('non-finite position')
@@ -172,8 +194,7 @@ def read_odometry(msg: Odometry, max_speed: float = MAX_SPEED) -> Tuple[Vec3, Ve
         raise OdometryRejected('zero orientation quaternion')
     if not (isfinite(u) and isfinite(v) and isfinite(w)):
         raise OdometryRejected('non-finite linear velocity')
-    ang = twist.angular
-    if not (isfinite(ang.x) and isfinite(ang.y) and isfinite(ang.z)):
+    if not (isfinite(ang_p) and isfinite(ang_q) and isfinite(ang_r)):
         raise OdometryRejected('non-finite angular velocity')
     speed = math.sqrt(u * u + v * v + w * w)
     if speed > max_speed:

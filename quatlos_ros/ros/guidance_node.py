@@ -32,8 +32,9 @@ live: a new ``law`` resets the estimates, new gains keep them (MATH.md §8.5), a
 
 import math
 import time
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped
@@ -54,6 +55,7 @@ from . import markers
 from . import names
 from . import parameters
 from . import runtime
+from . import wire
 from .diagnostics import STATE_STALE
 from .log_limiter import LogLimiter
 from .staleness import OdometryVerdict
@@ -274,7 +276,7 @@ class GuidanceNode(Node):
         self._path_markers: Optional[MarkerArray] = None   # cached per path
 
         # Pre-built output messages (reused: publish() serialises immediately).
-        self._attitude_msg = QuaternionStamped()
+        self._attitude_wire = wire.QuaternionStampedWriter()   # published as bytes
         self._errors_msg = Vector3Stamped()
         self._los_msg = PointStamped()
         self._drift_msg = Vector3Stamped()
@@ -296,8 +298,9 @@ class GuidanceNode(Node):
             MarkerArray, names.MARKERS, qos, event_callbacks=events)
         self._diag_pub = self.create_publisher(
             DiagnosticArray, names.DIAGNOSTICS, qos, event_callbacks=events)
+        # Odometry raw (wire.py): the fields are read straight from the serialised bytes.
         odom_sub = self.create_subscription(Odometry, names.ODOM, self._on_odometry,
-                                            parameters.qos_odom())
+                                            parameters.qos_odom(), raw=True)
         self._odom_topic = odom_sub.topic_name
         self.create_subscription(Path, names.WAYPOINTS, self._on_path, parameters.qos_waypoints())
         self.create_service(Trigger, names.RESET, self._on_reset)
@@ -338,7 +341,7 @@ class GuidanceNode(Node):
 
     # --------------------------------------------------------------- odometry
 
-    def _on_odometry(self, msg: Odometry) -> None:
+    def _on_odometry(self, msg: Union[bytes, Odometry]) -> None:
         try:
             self._handle_odometry(msg)
         except Exception as exc:  # a message must never kill the node
@@ -350,23 +353,24 @@ class GuidanceNode(Node):
         self._last_odometry_rejection = reason
         self._limited.warning(key, f'rejected odometry: {reason}')
 
-    def _handle_odometry(self, msg: Odometry) -> None:
+    def _handle_odometry(self, msg: Union[bytes, Odometry]) -> None:
         # The latency-critical path: read once, check, step, publish desired_attitude first.
+        # The subscription delivers bytes; a caller in process may hand a message object.
         try:
-            position, velocity, attitude = conversions.read_odometry(msg)
-        except conversions.OdometryRejected as exc:
+            sec, nanosec, frame, _, pose, twist = (
+                wire.read_odometry(msg) if isinstance(msg, bytes)
+                else conversions.odometry_fields(msg))
+            position, velocity, attitude = conversions.check_odometry(pose, twist)
+        except (wire.WireError, conversions.OdometryRejected) as exc:
             self._reject_odometry(str(exc))
             return
-        header = msg.header
-        frame = header.frame_id
         world = self._world_frame
         if world and frame != world:
             self._reject_odometry(f"frame '{frame}' is not the world frame '{world}'",
                                   'odometry:frame')
             return
-        stamp = header.stamp
         # No clock read here: the stale check takes the arrival time at its next tick.
-        verdict = self._staleness.on_odometry(stamp.sec * 1_000_000_000 + stamp.nanosec)
+        verdict = self._staleness.on_odometry(sec * 1_000_000_000 + nanosec)
         if verdict is OdometryVerdict.OUT_OF_ORDER:
             self._limited.warning('odometry:out_of_order',
                                   'dropped odometry older than the last accepted one')
@@ -379,21 +383,17 @@ class GuidanceNode(Node):
             self._report_if_changed()
             return
         # The estimators and the command filter integrate on the odometry stamps.
-        out = self._guidance.step(position, velocity, attitude,
-                                  stamp.sec + 1e-9 * stamp.nanosec)
+        out = self._guidance.step(position, velocity, attitude, sec + 1e-9 * nanosec)
         if out is None:
             self._report_if_changed()
             return
         out_frame = world or frame
-        att = self._attitude_msg
-        att.header.stamp = stamp
-        att.header.frame_id = out_frame
-        conversions.set_quaternion(att.quaternion, out.quaternion)
-        self._attitude_pub.publish(att)
+        self._attitude_pub.publish(self._attitude_wire.message(sec, nanosec, out_frame,
+                                                               out.quaternion))
         # The rest only when someone listens (a publish costs about 10 us).
         if self._errors_pub.get_subscription_count():
             err = self._errors_msg
-            err.header.stamp = stamp
+            err.header.stamp.sec, err.header.stamp.nanosec = sec, nanosec
             err.header.frame_id = out_frame
             conversions.set_vector3(err.vector, (out.along_track_error,
                                                  out.cross_track_error,
@@ -401,13 +401,13 @@ class GuidanceNode(Node):
             self._errors_pub.publish(err)
         if self._los_pub.get_subscription_count():
             los_msg = self._los_msg
-            los_msg.header.stamp = stamp
+            los_msg.header.stamp.sec, los_msg.header.stamp.nanosec = sec, nanosec
             los_msg.header.frame_id = out_frame
             conversions.set_point(los_msg.point, out.los_point)
             self._los_pub.publish(los_msg)
         if self._drift_pub.get_subscription_count():
             drift = self._drift_msg
-            drift.header.stamp = stamp
+            drift.header.stamp.sec, drift.header.stamp.nanosec = sec, nanosec
             drift.header.frame_id = out_frame
             conversions.set_vector3(drift.vector, drift_angles(
                 out, self._guidance.config) + (0.0,))
@@ -424,8 +424,8 @@ class GuidanceNode(Node):
             self._last_marker_wall = now
             if self._markers_pub.get_subscription_count():
                 self._markers_pub.publish(markers.dynamic_markers(
-                    stamp, out_frame, position, *markers.active_track(out),
-                    out.los_point))
+                    Time(sec=sec, nanosec=nanosec), out_frame, position,
+                    *markers.active_track(out), out.los_point))
 
     # ------------------------------------------------------------------ paths
 

@@ -87,7 +87,7 @@ import dataclasses
 import math
 import sys
 import time
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, QuaternionStamped
@@ -106,6 +106,7 @@ from . import diagnostics
 from . import names
 from . import parameters
 from . import runtime
+from . import wire
 from .diagnostics import SIMULATOR_CALLBACK_ERRORS
 from .diagnostics import SIMULATOR_DROPPED_ANSWERS
 from .diagnostics import SIMULATOR_LOCKSTEP_TIMEOUTS
@@ -358,10 +359,9 @@ class SimulatorNode(Node):
         self._next_trail_ns = self._step_clock.start_ns
         self._params.guard(self._apply_parameters)
 
-        # Reused messages (publish() serialises at once): a new Odometry per cycle costs
-        # more than the physics.
-        self._odom_msg = Odometry()
-        self._clock_msg = ClockMsg()
+        # Odometry and /clock go out as bytes (wire.py): filling and converting an Odometry
+        # object costs about a physics step.
+        self._odom_wire = wire.OdometryWriter()
         # No QoS event handlers on the publishers (runtime.no_publisher_events): each is
         # one more waitable in every wait-set build of the lockstep cycle.
         qos, events = parameters.qos_default(), runtime.no_publisher_events()
@@ -379,7 +379,7 @@ class SimulatorNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS, qos,
                                                event_callbacks=events)
         self.create_subscription(QuaternionStamped, names.DESIRED_ATTITUDE,
-                                 self._on_desired_attitude, qos)
+                                 self._on_desired_attitude, qos, raw=True)
         self.create_subscription(Float64, names.DESIRED_SURGE, self._on_desired_surge, qos)
         self.create_service(Trigger, names.SIM_RESET, self._on_reset)
 
@@ -476,26 +476,23 @@ class SimulatorNode(Node):
         return tuple(a + b for a, b in zip(self._saturation_before,
                                            self._sim.saturation_counts))
 
-    def _odometry(self, stamp_ns: int) -> Odometry:
-        """Return the reused odometry message, filled with the state stamped ``stamp_ns``."""
+    def _odometry(self, stamp_ns: int) -> bytes:
+        """Return the serialised odometry of the state, stamped ``stamp_ns``."""
         p = self._p
         sim = self._sim
         state = sim.state_tuple                # (x, y, z, theta, psi, u, v, w, q, r)
         attitude = sim.attitude
         # odometry_velocity: over ground, relative to the water, or none (zeros).
         linear = self._sensed(state[5:8], attitude) or (0.0, 0.0, 0.0)
-        msg = self._odom_msg
-        conversions.fill_odometry(msg, stamp_ns, p['world_frame'], p['body_frame'],
-                                  state[:3], attitude, linear, (0.0, state[8], state[9]))
-        return msg
+        return self._odom_wire.message(stamp_ns, p['world_frame'], p['body_frame'],
+                                       state[:3], attitude, linear,
+                                       (0.0, state[8], state[9]))
 
     def _publish_state(self) -> None:
         """Publish /clock then odometry for the current simulation time."""
         t_ns = self.stamp_ns
         if self._clock_pub is not None:
-            stamp = self._clock_msg.clock
-            stamp.sec, stamp.nanosec = divmod(t_ns, 1_000_000_000)
-            self._clock_pub.publish(self._clock_msg)
+            self._clock_pub.publish(wire.clock_message(t_ns))
         self._odom_pub.publish(self._odometry(t_ns))
         self._counters[SIMULATOR_ODOMETRY_PUBLISHED] += 1
         if self._lockstep is not None:
@@ -600,12 +597,10 @@ class SimulatorNode(Node):
         self._limited.warning(
             counter, f'{reason}; keeping the last command ({self._counters[counter]} rejected)')
 
-    def _check_attitude(self, msg: QuaternionStamped) -> Optional[str]:
-        frame = msg.header.frame_id
+    def _check_attitude(self, frame: str, q: Tuple[float, ...]) -> Optional[str]:
         if frame and frame != self._p['world_frame']:
             return (f"desired_attitude in frame '{frame}', expected "
                     f"'{self._p['world_frame']}'")
-        q = conversions.msg_to_quaternion(msg.quaternion)
         if not all(math.isfinite(c) for c in q):
             return 'desired_attitude quaternion is not finite'
         n = math.sqrt(sum(c * c for c in q))
@@ -613,23 +608,33 @@ class SimulatorNode(Node):
             return f'desired_attitude quaternion norm {n:.6g} is not 1'
         return None
 
-    def _on_desired_attitude(self, msg: QuaternionStamped) -> None:
+    def _on_desired_attitude(self, msg: Union[bytes, QuaternionStamped]) -> None:
+        # The subscription delivers bytes (wire.py); a caller in process may hand a message.
         try:
-            reason = self._check_attitude(msg)
+            if isinstance(msg, bytes):
+                try:
+                    sec, nanosec, frame, (x, y, z, w) = wire.read_quaternion_stamped(msg)
+                except wire.WireError as exc:
+                    self._reject(SIMULATOR_REJECTED_ATTITUDES, f'desired_attitude: {exc}')
+                    return
+            else:
+                stamp, o = msg.header.stamp, msg.quaternion
+                sec, nanosec, frame, (x, y, z, w) = (stamp.sec, stamp.nanosec,
+                                                     msg.header.frame_id, (o.x, o.y, o.z, o.w))
+            q = (w, x, y, z)
+            reason = self._check_attitude(frame, q)
             if reason:
                 self._reject(SIMULATOR_REJECTED_ATTITUDES, reason)
                 return
-            q = conversions.msg_to_quaternion(msg.quaternion)
-            n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-            q = (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+            n = math.sqrt(w * w + x * x + y * y + z * z)
+            q = (w / n, x / n, y / n, z / n)
             lockstep = self._lockstep
             if lockstep is None:
                 self._command = q
                 self._apply_command()
                 return
             first = lockstep.holding
-            if lockstep.answer(conversions.stamp_to_nanoseconds(msg.header.stamp)) \
-                    is Action.DROP:
+            if lockstep.answer(sec * 1_000_000_000 + nanosec) is Action.DROP:
                 self._counters[SIMULATOR_DROPPED_ANSWERS] += 1
                 return
             if first:

@@ -274,6 +274,29 @@ def test_hostile_odometry_is_refused_counted_and_rate_limited(harness, capfd):
         f'{log_lines} odometry log lines for {sent} hostile messages in {elapsed:.1f} s')
 
 
+def test_bytes_that_are_no_odometry_are_refused_and_counted(harness):
+    """The subscription is raw (ros/wire.py): cut or broken bytes are refusals, not errors."""
+    h = harness
+    first = hostile.valid_path(hostile.rng_for(SEED + 80), 3, min_length=60.0)
+    path_pub = h.publisher(Path, 'waypoints', depth=1)
+    path_pub.publish(ros_testing.path_message(first))
+    assert h.spin_until(lambda: _value(h, diag.GUIDANCE_ACCEPTED_PATHS) == '1', 5.0)
+    driver = Driver(h, first[0], first[1], SEED + 81)
+    driver.barrier()
+    msg = Odometry()
+    msg.header.frame_id, msg.child_frame_id = 'world_ned', 'base_link_frd'
+    data = serialize_message(msg)
+    broken = bytearray(data)
+    broken[16 + len('world_ned')] = ord('x')       # the frame's NUL
+    bad = [data[:n] for n in (3, 11, 40, 100, len(data) - 1)] + [bytes(broken),
+                                                                 b'\x00\x05' + data[2:]]
+    for payload in bad:
+        driver.pub.publish(payload)
+    driver.barrier()
+    status = _wait_counters(h, rejected_odometry=len(bad), callback_errors=0)
+    assert status[diag.GUIDANCE_LAST_ODOMETRY_REJECTION_REASON]
+
+
 def test_path_with_overflowing_coordinates_is_refused_and_old_path_kept(harness):
     """Coordinates of 1e155..1e308 m (finite, squares overflow): refused, old path in force."""
     h = harness

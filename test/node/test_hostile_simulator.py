@@ -24,6 +24,7 @@ from geometry_msgs.msg import QuaternionStamped  # noqa: E402, I100 (after impor
 import hostile  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
 from quatlos_ros.guidance import quaternion as quat  # noqa: E402, I100
@@ -140,6 +141,31 @@ def test_hostile_setpoints_keep_the_last_valid_command(harness, capfd):
                    'seconds': round(elapsed, 2)}, f, indent=2, sort_keys=True)
     assert 1 <= log_lines <= 2.0 * (elapsed + 1.0) + 2, (
         f'{log_lines} log lines for {N_ATTITUDES + N_SURGES} refused set-points')
+
+
+def test_bytes_that_are_no_desired_attitude_are_refused_and_the_command_kept(harness):
+    """The subscription is raw (ros/wire.py): cut or broken bytes are refusals, not errors."""
+    h = harness
+    sim = h.node
+    att_pub = h.publisher(QuaternionStamped, 'desired_attitude', depth=100)
+    q_valid = hostile.yaw_pitch_quaternion(PSI_VALID, 0.0)
+    valid = hostile.attitude_message(hostile.AttitudeCommand('valid', q_valid,
+                                                             expect='accept'))
+    att_pub.publish(valid)
+    assert h.spin_until(lambda: sim.simulator.command[0] != (1.0, 0.0, 0.0, 0.0), 5.0)
+    command = sim.simulator.command
+    data = serialize_message(valid)
+    broken = bytearray(data)
+    broken[16 + len(valid.header.frame_id)] = ord('x')      # the frame's NUL
+    bad = [data[:n] for n in (2, 9, 20, len(data) - 1)] + [bytes(broken),
+                                                           b'\x00\x05' + data[2:]]
+    for payload in bad:
+        att_pub.publish(payload)
+    assert h.spin_until(lambda: sim.counters.get(REFUSED_Q, 0) >= len(bad), 5.0), (
+        sim.counters)
+    assert sim.counters.get(REFUSED_Q, 0) == len(bad)
+    assert sim.counters.get(diag.SIMULATOR_CALLBACK_ERRORS, 0) == 0
+    assert sim.simulator.command == command
 
 
 def test_lockstep_answer_with_nan_quaternion_falls_back_to_the_last_command():
