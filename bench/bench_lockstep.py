@@ -226,7 +226,7 @@ class Pair:
 def in_process_costs(number: int) -> Dict[str, float]:
     """Return µs per call of what one lockstep cycle computes, measured in process."""
     from quatlos_ros.guidance import Guidance
-    from quatlos_ros.ros import conversions
+    from quatlos_ros.ros import conversions, wire
     from quatlos_ros.sim import AUVSimulator
     sim = AUVSimulator()
     sim.set_command((1.0, 0.0, 0.0, 0.0), 1.5)
@@ -237,6 +237,13 @@ def in_process_costs(number: int) -> Dict[str, float]:
     def odometry_round_trip() -> None:
         conversions.odometry_to_state(conversions.make_odometry(
             conversions.seconds_to_stamp(1.0), 'world_ned', 'base_link_frd', pos, att, vel))
+    writer = wire.OdometryWriter()
+
+    def odometry_wire_round_trip() -> None:
+        # what the nodes do per cycle: serialise (simulator), read and check (guidance)
+        fields = wire.read_odometry(writer.message(1_000_000_000, 'world_ned',
+                                                   'base_link_frd', pos, att, vel))
+        conversions.check_odometry(fields[4], fields[5])
     return {
         'physics_one_cycle': min(timeit.repeat(
             lambda: sim.advance(SIM_STEP_PER_CYCLE), number=number, repeat=3)) / number * 1e6,
@@ -244,6 +251,8 @@ def in_process_costs(number: int) -> Dict[str, float]:
             lambda: guidance.step(pos, vel, att), number=number, repeat=3)) / number * 1e6,
         'odometry_build_and_convert': min(timeit.repeat(
             odometry_round_trip, number=number, repeat=3)) / number * 1e6,
+        'odometry_wire_write_and_read': min(timeit.repeat(
+            odometry_wire_round_trip, number=number, repeat=3)) / number * 1e6,
     }
 
 

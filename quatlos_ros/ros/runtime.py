@@ -16,6 +16,7 @@ loop (the demo, ``send_mission``, test probes): no rclpy signal handler, so the 
 :class:`~quatlos_ros.ros.signals.StopSignals` sees the signals.
 """
 
+import gc
 import os
 from typing import Callable, List, Optional, Sequence
 
@@ -64,6 +65,11 @@ def run_node(make_node: Callable[[], Node], name: str,
         executor = make_executor(choice)
         node = make_node()
         executor.add_node(node)
+        # What exists now (modules, the node, its entities) lives as long as the process:
+        # frozen, out of the collector's reach, it is no longer scanned by every full
+        # collection (about 10 ms here with the guidance loaded, long enough to overflow
+        # the odometry queue at a few kHz; afterwards the callbacks' garbage only).
+        gc.freeze()
         executor.spin()
     except parameters.ParameterError as exc:
         rclpy.logging.get_logger(name).error(f'invalid parameters, not starting: {exc}')

@@ -11,6 +11,7 @@ callback reaches the caller, and a shutdown of the context or of the executor en
 ``spin``. Real DDS in a private context; every wait is bounded.
 """
 
+import gc
 import threading
 import time
 
@@ -246,3 +247,28 @@ def test_the_environment_chooses_the_node_processes_executor(monkeypatch):
     with pytest.raises(ValueError, match="'lean', 'single_threaded'"):
         runtime.executor_choice()
     assert runtime.EXECUTORS['lean'] is LeanExecutor
+
+
+def test_a_node_process_freezes_what_it_made_before_spinning(monkeypatch):
+    """run_node: the modules, the node and its entities are out of the collector's reach."""
+    seen = {}
+
+    class ProbeExecutor:
+        def add_node(self, node):
+            seen['node'] = node
+
+        def spin(self):
+            seen['frozen'] = gc.get_freeze_count()
+            seen['node_tracked'] = any(o is seen['node'] for o in gc.get_objects())
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(runtime, 'make_executor', lambda choice: ProbeExecutor())
+    gc.unfreeze()
+    try:
+        code = runtime.run_node(lambda: rclpy.node.Node('freeze_probe'), 'freeze_probe',
+                                args=[])
+    finally:
+        gc.unfreeze()
+    assert code == 0
+    assert seen['frozen'] > 1000
+    assert not seen['node_tracked']
