@@ -237,12 +237,11 @@ def in_process_costs(number: int) -> Dict[str, float]:
     def odometry_round_trip() -> None:
         conversions.odometry_to_state(conversions.make_odometry(
             conversions.seconds_to_stamp(1.0), 'world_ned', 'base_link_frd', pos, att, vel))
-    writer = wire.OdometryWriter()
 
     def odometry_wire_round_trip() -> None:
         # what the nodes do per cycle: serialise (simulator), read and check (guidance)
-        fields = wire.read_odometry(writer.message(1_000_000_000, 'world_ned',
-                                                   'base_link_frd', pos, att, vel))
+        fields = wire.read_odometry(wire.odometry_message(1_000_000_000, 'world_ned',
+                                                          'base_link_frd', pos, att, vel))
         conversions.check_odometry(fields[4], fields[5])
     return {
         'physics_one_cycle': min(timeit.repeat(

@@ -276,7 +276,6 @@ class GuidanceNode(Node):
         self._path_markers: Optional[MarkerArray] = None   # cached per path
 
         # Pre-built output messages (reused: publish() serialises immediately).
-        self._attitude_wire = wire.QuaternionStampedWriter()   # published as bytes
         self._errors_msg = Vector3Stamped()
         self._los_msg = PointStamped()
         self._drift_msg = Vector3Stamped()
@@ -388,8 +387,9 @@ class GuidanceNode(Node):
             self._report_if_changed()
             return
         out_frame = world or frame
-        self._attitude_pub.publish(self._attitude_wire.message(sec, nanosec, out_frame,
-                                                               out.quaternion))
+        # desired_attitude as bytes (wire.py), like the odometry it answers
+        self._attitude_pub.publish(wire.quaternion_stamped_message(sec, nanosec, out_frame,
+                                                                   out.quaternion))
         # The rest only when someone listens (a publish costs about 10 us).
         if self._errors_pub.get_subscription_count():
             err = self._errors_msg

@@ -361,7 +361,6 @@ class SimulatorNode(Node):
 
         # Odometry and /clock go out as bytes (wire.py): filling and converting an Odometry
         # object costs about a physics step.
-        self._odom_wire = wire.OdometryWriter()
         # No QoS event handlers on the publishers (runtime.no_publisher_events): each is
         # one more waitable in every wait-set build of the lockstep cycle.
         qos, events = parameters.qos_default(), runtime.no_publisher_events()
@@ -484,9 +483,8 @@ class SimulatorNode(Node):
         attitude = sim.attitude
         # odometry_velocity: over ground, relative to the water, or none (zeros).
         linear = self._sensed(state[5:8], attitude) or (0.0, 0.0, 0.0)
-        return self._odom_wire.message(stamp_ns, p['world_frame'], p['body_frame'],
-                                       state[:3], attitude, linear,
-                                       (0.0, state[8], state[9]))
+        return wire.odometry_message(stamp_ns, p['world_frame'], p['body_frame'], state[:3],
+                                     attitude, linear, (0.0, state[8], state[9]))
 
     def _publish_state(self) -> None:
         """Publish /clock then odometry for the current simulation time."""

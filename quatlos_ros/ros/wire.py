@@ -18,13 +18,14 @@ counting the terminating NUL, then the bytes. Only the little-endian encoding
 (``CDR_LE``) is read here; any other (a big-endian host, XCDR2) goes through rclpy's
 deserialiser instead, so every encoding DDS may deliver is read correctly.
 
-The writers keep one template per frame pair: the strings and the covariances (all
-zeros, "unknown", as ``conversions.make_odometry`` leaves them) never change between
-messages, so each message is the template with its stamp and numbers packed in.
+The writers pack the stamp and the numbers; the frame strings with their padding are
+made once per frame name (a bounded cache), and the covariances are all zeros
+("unknown", as ``conversions.make_odometry`` leaves them).
 """
 
+import functools
 import struct
-from typing import Dict, Sequence, Tuple
+from typing import Sequence, Tuple
 
 from geometry_msgs.msg import QuaternionStamped
 from nav_msgs.msg import Odometry
@@ -41,6 +42,7 @@ _POSE = struct.Struct('<7d')            # position x, y, z; orientation x, y, z,
 _TWIST = struct.Struct('<6d')           # linear x, y, z; angular x, y, z
 _QUATERNION = struct.Struct('<4d')      # x, y, z, w
 _COVARIANCE_BYTES = 36 * 8
+_ZERO_COVARIANCE = bytes(_COVARIANCE_BYTES)
 
 #: QuaternionStamped as the nodes read it: sec, nanosec, frame_id, (x, y, z, w).
 QuaternionFields = Tuple[int, int, str, Tuple[float, float, float, float]]
@@ -63,20 +65,18 @@ def _read_string(data: bytes, offset: int) -> Tuple[str, int]:
     end = start + length
     if length == 0 or end > len(data) or data[end - 1] != 0:
         raise WireError('a string without its terminating NUL')
-    return data[start:end - 1].decode('utf-8'), offset + 4 + length
+    return data[start:end - 1].decode(), offset + 4 + length
 
 
-def _string_bytes(text: str, offset: int) -> Tuple[bytes, int]:
-    """Return the bytes of ``text`` at payload ``offset`` (padding first) and the end."""
-    encoded = text.encode('utf-8') + b'\x00'
-    start = _aligned(offset, 4)
-    return (b'\x00' * (start - offset) + _LENGTH.pack(len(encoded)) + encoded,
-            start + 4 + len(encoded))
+def _string_bytes(text: str, offset: int) -> bytes:
+    """Return the bytes of ``text`` at payload ``offset``: padding, length, UTF-8, NUL."""
+    encoded = text.encode() + b'\x00'
+    return _zeros_to(offset, 4) + _LENGTH.pack(len(encoded)) + encoded
 
 
-def _padding(offset: int, size: int) -> Tuple[bytes, int]:
-    end = _aligned(offset, size)
-    return b'\x00' * (end - offset), end
+def _zeros_to(offset: int, size: int) -> bytes:
+    """Return the padding from payload ``offset`` to the next multiple of ``size``."""
+    return b'\x00' * ((-offset) % size)
 
 
 def _checked(data: bytes, end: int) -> None:
@@ -109,50 +109,27 @@ def read_odometry(data: bytes) -> conversions.OdometryFields:
     return sec, nanosec, frame_id, child_frame_id, pose, twist
 
 
-class OdometryWriter:
+def odometry_message(stamp_ns: int, frame_id: str, child_frame_id: str,
+                     position: Sequence[float], attitude: Sequence[float],
+                     body_velocity: Sequence[float],
+                     body_rates: Sequence[float] = (0.0, 0.0, 0.0)) -> bytes:
     """
-    Serialise ``nav_msgs/Odometry`` messages of given frames, covariances all zeros.
+    Return a serialised ``nav_msgs/Odometry``, covariances all zeros.
 
-    :meth:`message` returns the bytes rclpy's serialiser would produce for the message
-    ``conversions.fill_odometry`` fills with the same arguments.
+    The bytes rclpy's serialiser makes of the message ``conversions.fill_odometry`` fills
+    with the same arguments: stamp ns, position NED m, attitude (w, x, y, z), body
+    velocity FRD m/s and rates rad/s.
     """
-
-    __slots__ = ('_frames', '_template', '_pose_at', '_twist_at')
-
-    def __init__(self) -> None:
-        """Start without a template (made for the first frame pair asked for)."""
-        self._frames: Tuple[str, str] = ('', '')
-        self._template = bytearray()
-        self._pose_at = self._twist_at = 0
-        self._build('', '')
-
-    def _build(self, frame_id: str, child_frame_id: str) -> None:
-        frame, offset = _string_bytes(frame_id, 8)
-        child, offset = _string_bytes(child_frame_id, offset)
-        pad, offset = _padding(offset, 8)
-        self._pose_at = _HEADER + offset
-        self._twist_at = self._pose_at + _POSE.size + _COVARIANCE_BYTES
-        body = (bytes(_STAMP.size) + frame + child + pad
-                + bytes(_POSE.size + _COVARIANCE_BYTES + _TWIST.size + _COVARIANCE_BYTES))
-        self._template = bytearray(CDR_LE + body)
-        self._frames = (frame_id, child_frame_id)
-
-    def message(self, stamp_ns: int, frame_id: str, child_frame_id: str,
-                position: Sequence[float], attitude: Sequence[float],
-                body_velocity: Sequence[float],
-                body_rates: Sequence[float] = (0.0, 0.0, 0.0)) -> bytes:
-        """Return it serialised: stamp ns, NED m, attitude (w, x, y, z), FRD m/s and rad/s."""
-        if (frame_id, child_frame_id) != self._frames:
-            self._build(frame_id, child_frame_id)
-        buf = self._template
-        _STAMP.pack_into(buf, _HEADER, *divmod(int(stamp_ns), 1_000_000_000))
-        _POSE.pack_into(buf, self._pose_at, float(position[0]), float(position[1]),
-                        float(position[2]), float(attitude[1]), float(attitude[2]),
-                        float(attitude[3]), float(attitude[0]))
-        _TWIST.pack_into(buf, self._twist_at, float(body_velocity[0]),
-                         float(body_velocity[1]), float(body_velocity[2]),
-                         float(body_rates[0]), float(body_rates[1]), float(body_rates[2]))
-        return bytes(buf)
+    return (CDR_LE + _STAMP.pack(*divmod(int(stamp_ns), 1_000_000_000))
+            + _frames_block(frame_id, child_frame_id)
+            + _POSE.pack(float(position[0]), float(position[1]), float(position[2]),
+                         float(attitude[1]), float(attitude[2]), float(attitude[3]),
+                         float(attitude[0]))
+            + _ZERO_COVARIANCE
+            + _TWIST.pack(float(body_velocity[0]), float(body_velocity[1]),
+                          float(body_velocity[2]), float(body_rates[0]),
+                          float(body_rates[1]), float(body_rates[2]))
+            + _ZERO_COVARIANCE)
 
 
 # ------------------------------------------------------------------ clock and attitude
@@ -180,28 +157,30 @@ def read_quaternion_stamped(data: bytes) -> QuaternionFields:
     return sec, nanosec, frame_id, xyzw
 
 
-class QuaternionStampedWriter:
-    """Serialise ``geometry_msgs/QuaternionStamped`` messages (one template per frame)."""
+def quaternion_stamped_message(sec: int, nanosec: int, frame_id: str,
+                               q_wxyz: Sequence[float]) -> bytes:
+    """Return a serialised ``geometry_msgs/QuaternionStamped``; ``q_wxyz`` is (w, x, y, z)."""
+    return (CDR_LE + _STAMP.pack(sec, nanosec) + _frames_block(frame_id)
+            + _QUATERNION.pack(float(q_wxyz[1]), float(q_wxyz[2]), float(q_wxyz[3]),
+                               float(q_wxyz[0])))
 
-    __slots__ = ('_prefixes',)
 
-    def __init__(self) -> None:
-        """Start with no frame's template."""
-        self._prefixes: Dict[str, bytes] = {}
+@functools.lru_cache(maxsize=64)    # frames come from messages: the cache stays bounded
+def _frames_block(*frames: str) -> bytes:
+    return _strings_block(frames)
 
-    def message(self, sec: int, nanosec: int, frame_id: str,
-                q_wxyz: Sequence[float]) -> bytes:
-        """Return one serialised message: the stamp as given, ``q_wxyz`` as (w, x, y, z)."""
-        prefix = self._prefixes.get(frame_id)
-        if prefix is None:
-            if len(self._prefixes) > 16:        # frames come from messages: keep it bounded
-                self._prefixes.clear()
-            frame, offset = _string_bytes(frame_id, 8)
-            pad, _ = _padding(offset, 8)
-            prefix = self._prefixes[frame_id] = frame + pad
-        return (CDR_LE + _STAMP.pack(sec, nanosec) + prefix
-                + _QUATERNION.pack(float(q_wxyz[1]), float(q_wxyz[2]), float(q_wxyz[3]),
-                                   float(q_wxyz[0])))
+
+def _strings_block(texts: Sequence[str]) -> bytes:
+    """
+    Return the strings after a header's stamp, padded for the float64 fields after them.
+
+    The bytes from payload offset 8 (after ``builtin_interfaces/Time``) up to the next
+    multiple of 8: each string 4-aligned, as its length (NUL included) then its UTF-8.
+    """
+    block = b''
+    for text in texts:
+        block += _string_bytes(text, 8 + len(block))
+    return block + _zeros_to(8 + len(block), 8)
 
 
 def _deserialize(data: bytes, kind: type):

@@ -196,6 +196,43 @@ def test_read_odometry_agrees_with_odometry_to_state():
     assert math.fsum(c * c for c in attitude) == pytest.approx(1.0, abs=1e-15)
 
 
+_POSE = (1.0, -2.0, 3.5, 0.1, -0.3, 0.2, 0.9)        # x, y, z, qx, qy, qz, qw
+_TWIST = (1.5, 0.1, -0.05, 0.01, -0.02, 0.03)       # u, v, w, p, q, r
+_REASONS = ['non-finite position'] * 3 + ['non-finite orientation'] * 4
+
+
+@pytest.mark.parametrize('bad', [math.nan, math.inf, -math.inf])
+@pytest.mark.parametrize('index', range(13))
+def test_check_odometry_refuses_each_non_finite_value_alone(index, bad):
+    pose, twist = list(_POSE), list(_TWIST)
+    if index < 7:
+        pose[index] = bad
+        reason = _REASONS[index]
+    else:
+        twist[index - 7] = bad
+        reason = 'non-finite linear velocity' if index < 10 else 'non-finite angular velocity'
+    with pytest.raises(conv.OdometryRejected) as info:
+        conv.check_odometry(pose, twist)
+    assert str(info.value) == reason
+
+
+def test_check_odometry_norm_boundary_and_reasons():
+    tiny = conv.MIN_QUATERNION_NORM
+    position, velocity, attitude = conv.check_odometry((0.0, 0.0, 0.0, 0.0, 0.0, 0.0, tiny),
+                                                       _TWIST)
+    assert attitude == (1.0, 0.0, 0.0, 0.0)
+    below = math.nextafter(tiny, 0.0)
+    with pytest.raises(conv.OdometryRejected) as info:
+        conv.check_odometry((0.0, 0.0, 0.0, 0.0, 0.0, 0.0, below), _TWIST)
+    assert str(info.value) == 'zero orientation quaternion'
+    with pytest.raises(conv.OdometryRejected) as info:
+        conv.check_odometry(_POSE, (0.0, 0.0, -120.0, 0.0, 0.0, 0.0))
+    assert str(info.value) == 'speed 120.0 m/s above the plausible 100.0 m/s'
+    assert conv.check_odometry(_POSE, _TWIST) == conv.read_odometry(
+        _odometry(position=_POSE[:3], attitude=_POSE[6:] + _POSE[3:6], velocity=_TWIST[:3],
+                  rates=_TWIST[3:]))
+
+
 def test_read_odometry_raises_with_the_validation_reason():
     msg = _odometry(velocity=(0.0, 0.0, -120.0))
     with pytest.raises(conv.OdometryRejected) as info:

@@ -56,8 +56,8 @@ def _same_fields(a, b):
 @given(STAMP_NS, FRAMES, FRAMES, VEC3, QUAT, VEC3, VEC3)
 def test_the_odometry_writer_serialises_what_fill_odometry_fills(
         stamp_ns, frame, child, position, attitude, velocity, rates):
-    data = wire.OdometryWriter().message(stamp_ns, frame, child, position, attitude,
-                                         velocity, rates)
+    data = wire.odometry_message(stamp_ns, frame, child, position, attitude,
+                                 velocity, rates)
     expected = _odometry(stamp_ns, frame, child, position, attitude, velocity, rates)
     assert len(data) == len(serialize_message(expected))
     got = deserialize_message(data, Odometry)
@@ -65,12 +65,11 @@ def test_the_odometry_writer_serialises_what_fill_odometry_fills(
     assert not any(got.pose.covariance) and not any(got.twist.covariance)
 
 
-def test_one_odometry_writer_follows_changing_frames():
-    writer = wire.OdometryWriter()
+def test_the_odometry_writer_follows_changing_frames():
     for frame, child in [('world_ned', 'base_link_frd'), ('a', 'b'), ('', ''),
                          ('a', 'b'), ('odom_ned', 'base_link_frd_longer')]:
-        data = writer.message(1_500_000_000, frame, child, (1.0, 2.0, 3.0),
-                              (0.5, 0.5, 0.5, 0.5), (1.5, 0.0, 0.1), (0.0, 0.2, -0.3))
+        data = wire.odometry_message(1_500_000_000, frame, child, (1.0, 2.0, 3.0),
+                                     (0.5, 0.5, 0.5, 0.5), (1.5, 0.0, 0.1), (0.0, 0.2, -0.3))
         msg = deserialize_message(data, Odometry)
         assert (msg.header.frame_id, msg.child_frame_id) == (frame, child)
         assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1, 500_000_000)
@@ -104,8 +103,8 @@ def test_another_encoding_is_read_by_rclpys_deserialiser():
 
 @pytest.mark.parametrize('cut', [3, 7, 15, 40, 200, 731])
 def test_a_truncated_odometry_is_a_wire_error(cut):
-    data = wire.OdometryWriter().message(1, 'world_ned', 'base_link_frd', (0.0,) * 3,
-                                         (1.0, 0.0, 0.0, 0.0), (0.0,) * 3)
+    data = wire.odometry_message(1, 'world_ned', 'base_link_frd', (0.0,) * 3,
+                                 (1.0, 0.0, 0.0, 0.0), (0.0,) * 3)
     assert len(data) == 732
     wire.read_odometry(data)
     with pytest.raises(wire.WireError):
@@ -113,8 +112,8 @@ def test_a_truncated_odometry_is_a_wire_error(cut):
 
 
 def test_strings_without_their_nul_or_not_utf8_are_wire_errors():
-    data = bytearray(wire.OdometryWriter().message(1, 'abc', 'd', (0.0,) * 3,
-                                                   (1.0, 0.0, 0.0, 0.0), (0.0,) * 3))
+    data = bytearray(wire.odometry_message(1, 'abc', 'd', (0.0,) * 3,
+                                           (1.0, 0.0, 0.0, 0.0), (0.0,) * 3))
     no_nul = bytearray(data)
     no_nul[19] = ord('x')            # header 4, stamp 8, length 4, 'abc' + NUL at 19
     with pytest.raises(wire.WireError, match='NUL'):
@@ -139,8 +138,7 @@ def test_clock_message_is_rclpys_clock(stamp_ns):
 
 @given(st.integers(-2 ** 31, 2 ** 31 - 1), st.integers(0, 2 ** 32 - 1), FRAMES, QUAT)
 def test_quaternion_stamped_both_ways(sec, nanosec, frame, q_wxyz):
-    writer = wire.QuaternionStampedWriter()
-    data = writer.message(sec, nanosec, frame, q_wxyz)
+    data = wire.quaternion_stamped_message(sec, nanosec, frame, q_wxyz)
     msg = deserialize_message(data, QuaternionStamped)
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (sec, nanosec)
     assert msg.header.frame_id == frame
@@ -148,21 +146,66 @@ def test_quaternion_stamped_both_ways(sec, nanosec, frame, q_wxyz):
     sec2, nanosec2, frame2, xyzw = wire.read_quaternion_stamped(serialize_message(msg))
     assert (sec2, nanosec2, frame2) == (sec, nanosec, frame)
     assert _bits(xyzw) == _bits(q_wxyz[1:] + q_wxyz[:1])
-    assert writer.message(sec, nanosec, frame, q_wxyz) == data      # from its template
+    assert wire.quaternion_stamped_message(sec, nanosec, frame, q_wxyz) == data   # cached
 
 
-def test_the_quaternion_writer_keeps_a_bounded_number_of_templates():
-    writer = wire.QuaternionStampedWriter()
-    for i in range(100):
+def test_the_frame_blocks_are_cached_and_the_cache_is_bounded():
+    wire._frames_block.cache_clear()
+    for i in range(200):
         frame = f'frame_{i}'
-        msg = deserialize_message(writer.message(i, 0, frame, (1.0, 0.0, 0.0, 0.0)),
+        msg = deserialize_message(wire.quaternion_stamped_message(i, 0, frame,
+                                                                  (1.0, 0.0, 0.0, 0.0)),
                                   QuaternionStamped)
         assert msg.header.frame_id == frame and msg.header.stamp.sec == i
-    assert len(writer._prefixes) <= 17
+    wire.quaternion_stamped_message(0, 0, 'frame_199', (1.0, 0.0, 0.0, 0.0))
+    info = wire._frames_block.cache_info()
+    assert info.hits == 1 and info.currsize == info.maxsize == 64
+
+
+def test_little_endian_bytes_never_go_through_rclpys_deserialiser(monkeypatch):
+    def refuse(data, kind):
+        raise AssertionError('the fast path fell back to rclpy')
+    odometry = wire.odometry_message(3, 'world_ned', 'base_link_frd', (1.0, 2.0, 3.0),
+                                     (1.0, 0.0, 0.0, 0.0), (1.5, 0.0, 0.0))
+    attitude = wire.quaternion_stamped_message(1, 2, 'world_ned', (1.0, 0.0, 0.0, 0.0))
+    monkeypatch.setattr(wire, '_deserialize', refuse)
+    assert wire.read_odometry(odometry)[:4] == (0, 3, 'world_ned', 'base_link_frd')
+    assert wire.read_quaternion_stamped(attitude) == (1, 2, 'world_ned', (0.0, 0.0, 0.0, 1.0))
+    with pytest.raises(AssertionError, match='fell back'):
+        wire.read_odometry(b'\x00\x00' + odometry[2:])
+    with pytest.raises(AssertionError, match='fell back'):
+        wire.read_quaternion_stamped(b'\x01\x01' + attitude[2:])
+
+
+def test_the_wire_errors_say_what_is_wrong():
+    attitude = wire.quaternion_stamped_message(1, 2, 'world_ned', (1.0, 0.0, 0.0, 0.0))
+    assert len(attitude) == 60
+    cases = [
+        (attitude[:59], '59 bytes, shorter than the message (60)'),
+        # cut right after the frame: the string is whole, the quaternion missing
+        (attitude[:26], '26 bytes, shorter than the message (60)'),
+        (attitude[:25], 'a string without its terminating NUL'),
+        (attitude[:6], 'not a serialised QuaternionStamped: unpack_from requires a buffer '
+                       'of at least 12 bytes'),
+        (b'\x00\x05' + attitude[2:], 'not a serialised QuaternionStamped: RMWError'),
+    ]
+    for data, message in cases:
+        with pytest.raises(wire.WireError) as info:
+            wire.read_quaternion_stamped(data)
+        assert str(info.value).startswith(message), (len(data), str(info.value))
+    odometry = wire.odometry_message(1, 'abc', 'd', (0.0,) * 3, (1.0, 0.0, 0.0, 0.0),
+                                     (0.0,) * 3)
+    with pytest.raises(wire.WireError) as info:
+        wire.read_odometry(odometry[:-1])
+    assert str(info.value) == f'{len(odometry) - 1} bytes, shorter than the message ' \
+                              f'({len(odometry)})'
+    with pytest.raises(wire.WireError) as info:
+        wire.read_odometry(odometry[:5])
+    assert str(info.value).startswith('not a serialised Odometry: unpack_from')
 
 
 def test_quaternion_stamped_errors():
-    data = wire.QuaternionStampedWriter().message(1, 2, 'world_ned', (1.0, 0.0, 0.0, 0.0))
+    data = wire.quaternion_stamped_message(1, 2, 'world_ned', (1.0, 0.0, 0.0, 0.0))
     assert wire.read_quaternion_stamped(data)[:3] == (1, 2, 'world_ned')
     for cut in (2, 6, 20, len(data) - 1):
         with pytest.raises(wire.WireError):
@@ -176,8 +219,8 @@ def test_the_guidance_reads_what_the_simulator_writes():
     """The two nodes' ends of the wire agree: odometry fields survive, values bit-exact."""
     position, attitude = (12.5, -3.25, 7.0), (math.cos(0.3), 0.0, 0.0, math.sin(0.3))
     velocity, rates = (1.5, -0.02, 0.01), (0.0, 0.004, -0.03)
-    data = wire.OdometryWriter().message(2_100_000_000, 'world_ned', 'base_link_frd',
-                                         position, attitude, velocity, rates)
+    data = wire.odometry_message(2_100_000_000, 'world_ned', 'base_link_frd',
+                                 position, attitude, velocity, rates)
     sec, nanosec, frame, child, pose, twist = wire.read_odometry(data)
     assert (sec, nanosec, frame, child) == (2, 100_000_000, 'world_ned', 'base_link_frd')
     assert pose == position + attitude[1:] + attitude[:1]
