@@ -158,9 +158,14 @@ def test_readme_topic_echo_line_prints_the_desired_attitude(vehicle):
     # ros2cli turns Ctrl-C into exit code 2 (the signal's number), without a traceback;
     # when rclpy's own SIGINT handler shuts the context down first, the executor raises
     # ExternalShutdownException instead, which ros2cli exits with as 15 (its cli.py maps
-    # it to SIGTERM's number). Which one wins is a race; both are a clean stop.
-    # Earlier tries that gave up before discovery found the type exited 1 by themselves.
-    assert codes[echo.pid] in (0, 2, 15), (codes, read_log(echo))
+    # it to SIGTERM's number). When the context goes down while the executor is inside a
+    # wait or a take, rclpy raises its RCLError '!rclpy.ok()' (a RuntimeError), which
+    # ros2cli prints as that one line and exits with 1. Which one wins is a race; all three
+    # are a clean stop. Earlier tries that gave up before discovery found the type exited
+    # 1 by themselves (with no such line).
+    log = read_log(echo)
+    shutdown_race = codes[echo.pid] == 1 and log.rstrip().endswith('---\n!rclpy.ok()')
+    assert codes[echo.pid] in (0, 2, 15) or shutdown_race, (codes, log)
     assert all(code == 1 for pid, code in codes.items() if pid != echo.pid), codes
     assert 'Traceback' not in read_log(echo)
 

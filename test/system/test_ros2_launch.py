@@ -92,10 +92,12 @@ def test_fleet_launch_brings_up_two_namespaced_vehicles_from_one_command(
     _wait_log(probe, proc, "/auv1/guidance accepted mission 'dive'",
               "/auv2/guidance accepted mission 'dive'")
 
-    def both_moving():
-        return all(len(o) >= 20 and o[-1].pose.pose.position.x > o[0].pose.pose.position.x
-                   for o in odometry.values())
-    assert probe.wait(both_moving, 20.0), read_log(proc)
+    # Both flew: past the first leg (x = 60 m) from the start at x = 0. Lockstep flies the
+    # 180 m mission in well under a second of wall time, often before the probe is
+    # matched, so the probe may only see the held end position (republished every second).
+    def both_flew():
+        return all(o and o[-1].pose.pose.position.x > 60.0 for o in odometry.values())
+    assert probe.wait(both_flew, 20.0), read_log(proc)
     for ns, msgs in odometry.items():
         # Lockstep without /clock: each vehicle's own simulation time, from 0, not the wall
         # clock's 1.8e9 s. In lockstep it runs 100+ times faster than the wall clock once
