@@ -5,8 +5,8 @@ Every lockstep cycle carries ``/clock`` and ``odom`` (``nav_msgs/Odometry``) one
 ``desired_attitude`` (``geometry_msgs/QuaternionStamped``) back. Through rclpy each of
 them is converted between a Python message object and its C struct on both ends, and an
 ``Odometry`` object is 13 nested objects and two 36-element arrays: about 37 µs to take
-one here, and 10 µs to fill and publish one, against 1-2 µs for the fields the nodes use
-read or written with :mod:`struct`. So the nodes subscribe ``raw=True`` and publish
+one here, and about 20 µs to fill and serialise one, against 1-2 µs for the fields the nodes
+use read or written with :mod:`struct`. So the nodes subscribe ``raw=True`` and publish
 ``bytes`` on those topics (rclpy's ``publish_raw``); what goes over DDS is the same
 serialised message, so any other subscriber (``ros2 topic echo``, rosbag, RViz) sees
 nothing different.
