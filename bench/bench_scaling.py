@@ -79,7 +79,7 @@ def node_in_process(sizes: Sequence[int], calls: int, rounds: int = 6
     """
     import rclpy
     from rclpy.context import Context
-    from quatlos_ros.ros import conversions
+    from quatlos_ros.ros import wire
     from quatlos_ros.ros.guidance_node import GuidanceNode
     ctx = Context()
     rclpy.init(context=ctx)
@@ -96,10 +96,10 @@ def node_in_process(sizes: Sequence[int], calls: int, rounds: int = 6
             t0 = time.perf_counter()
             node._on_path(harness.path_message(waypoints))
             path_s[n] = time.perf_counter() - t0
-            msgs[n] = [conversions.make_odometry(
-                conversions.seconds_to_stamp(1.0 + i * 1e-3), harness.WORLD_FRAME,
-                harness.BODY_FRAME, track(i), (1.0, 0.0, 0.0, 0.0), (1.5, 0.05, 0.02))
-                for i in range(calls)]
+            # serialised, as the raw odometry subscription hands them to the callback
+            msgs[n] = [wire.odometry_message(
+                1_000_000_000 + i * 1_000_000, harness.WORLD_FRAME, harness.BODY_FRAME,
+                track(i), (1.0, 0.0, 0.0, 0.0), (1.5, 0.05, 0.02)) for i in range(calls)]
         times = {n: [] for n in sizes}
         timer = {n: [] for n in sizes}
         per_round = max(1, calls // rounds)

@@ -32,7 +32,7 @@ live: a new ``law`` resets the estimates, new gains keep them (MATH.md §8.5), a
 
 import math
 import time
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
@@ -340,7 +340,7 @@ class GuidanceNode(Node):
 
     # --------------------------------------------------------------- odometry
 
-    def _on_odometry(self, msg: Union[bytes, Odometry]) -> None:
+    def _on_odometry(self, msg: bytes) -> None:
         try:
             self._handle_odometry(msg)
         except Exception as exc:  # a message must never kill the node
@@ -352,13 +352,11 @@ class GuidanceNode(Node):
         self._last_odometry_rejection = reason
         self._limited.warning(key, f'rejected odometry: {reason}')
 
-    def _handle_odometry(self, msg: Union[bytes, Odometry]) -> None:
+    def _handle_odometry(self, msg: bytes) -> None:
         # The latency-critical path: read once, check, step, publish desired_attitude first.
-        # The subscription delivers bytes; a caller in process may hand a message object.
+        # The subscription is raw: serialised bytes (wire.py).
         try:
-            sec, nanosec, frame, _, pose, twist = (
-                wire.read_odometry(msg) if isinstance(msg, bytes)
-                else conversions.odometry_fields(msg))
+            sec, nanosec, frame, _, pose, twist = wire.read_odometry(msg)
             position, velocity, attitude = conversions.check_odometry(pose, twist)
         except (wire.WireError, conversions.OdometryRejected) as exc:
             self._reject_odometry(str(exc))

@@ -87,7 +87,7 @@ import dataclasses
 import math
 import sys
 import time
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, QuaternionStamped
@@ -606,19 +606,14 @@ class SimulatorNode(Node):
             return f'desired_attitude quaternion norm {n:.6g} is not 1'
         return None
 
-    def _on_desired_attitude(self, msg: Union[bytes, QuaternionStamped]) -> None:
-        # The subscription delivers bytes (wire.py); a caller in process may hand a message.
+    def _on_desired_attitude(self, msg: bytes) -> None:
+        # The subscription is raw: serialised bytes (wire.py).
         try:
-            if isinstance(msg, bytes):
-                try:
-                    sec, nanosec, frame, (x, y, z, w) = wire.read_quaternion_stamped(msg)
-                except wire.WireError as exc:
-                    self._reject(SIMULATOR_REJECTED_ATTITUDES, f'desired_attitude: {exc}')
-                    return
-            else:
-                stamp, o = msg.header.stamp, msg.quaternion
-                sec, nanosec, frame, (x, y, z, w) = (stamp.sec, stamp.nanosec,
-                                                     msg.header.frame_id, (o.x, o.y, o.z, o.w))
+            try:
+                sec, nanosec, frame, (x, y, z, w) = wire.read_quaternion_stamped(msg)
+            except wire.WireError as exc:
+                self._reject(SIMULATOR_REJECTED_ATTITUDES, f'desired_attitude: {exc}')
+                return
             q = (w, x, y, z)
             reason = self._check_attitude(frame, q)
             if reason:

@@ -274,14 +274,19 @@ def test_hostile_odometry_is_refused_counted_and_rate_limited(harness, capfd):
         f'{log_lines} odometry log lines for {sent} hostile messages in {elapsed:.1f} s')
 
 
-def test_bytes_that_are_no_odometry_are_refused_and_counted(harness):
-    """The subscription is raw (ros/wire.py): cut or broken bytes are refusals, not errors."""
-    h = harness
-    first = hostile.valid_path(hostile.rng_for(SEED + 80), 3, min_length=60.0)
+def _on_a_path(h, seed: int):
+    """Send a valid 3-waypoint path, wait for it; return its publisher and a driver on it."""
+    first = hostile.valid_path(hostile.rng_for(seed), 3, min_length=60.0)
     path_pub = h.publisher(Path, 'waypoints', depth=1)
     path_pub.publish(ros_testing.path_message(first))
     assert h.spin_until(lambda: _value(h, diag.GUIDANCE_ACCEPTED_PATHS) == '1', 5.0)
-    driver = Driver(h, first[0], first[1], SEED + 81)
+    return path_pub, Driver(h, first[0], first[1], seed + 1)
+
+
+def test_bytes_that_are_no_odometry_are_refused_and_counted(harness):
+    """The subscription is raw (ros/wire.py): cut or broken bytes are refusals, not errors."""
+    h = harness
+    _, driver = _on_a_path(h, SEED + 80)
     driver.barrier()
     msg = Odometry()
     msg.header.frame_id, msg.child_frame_id = 'world_ned', 'base_link_frd'
@@ -300,11 +305,7 @@ def test_bytes_that_are_no_odometry_are_refused_and_counted(harness):
 def test_path_with_overflowing_coordinates_is_refused_and_old_path_kept(harness):
     """Coordinates of 1e155..1e308 m (finite, squares overflow): refused, old path in force."""
     h = harness
-    first = hostile.valid_path(hostile.rng_for(SEED + 60), 3, min_length=60.0)
-    path_pub = h.publisher(Path, 'waypoints', depth=1)
-    path_pub.publish(ros_testing.path_message(first))
-    assert h.spin_until(lambda: _value(h, diag.GUIDANCE_ACCEPTED_PATHS) == '1', 5.0)
-    driver = Driver(h, first[0], first[1], SEED + 61)
+    path_pub, driver = _on_a_path(h, SEED + 60)
     n = hostile.sized(50, 500)
     for i, bad in enumerate(hostile.hostile_paths(SEED + 62, n, hostile.OVERFLOW_PATH_KINDS,
                                                   acceptance_radius=RADIUS)):
@@ -318,11 +319,7 @@ def test_path_with_overflowing_coordinates_is_refused_and_old_path_kept(harness)
 def test_odometry_with_overflowing_position_is_refused_with_a_reason(harness):
     """A position of 1e155..1e308 m is refused as invalid odometry, not a callback error."""
     h = harness
-    first = hostile.valid_path(hostile.rng_for(SEED + 70), 3, min_length=60.0)
-    path_pub = h.publisher(Path, 'waypoints', depth=1)
-    path_pub.publish(ros_testing.path_message(first))
-    assert h.spin_until(lambda: _value(h, diag.GUIDANCE_ACCEPTED_PATHS) == '1', 5.0)
-    driver = Driver(h, first[0], first[1], SEED + 71)
+    _, driver = _on_a_path(h, SEED + 70)
     n = hostile.sized(60, 600)
     for i in range(n):
         for sample in driver.stream.hostile('huge_position'):
