@@ -873,6 +873,66 @@ def _force_matrix(p: VehicleParameters) -> np.ndarray:
     return f
 
 
+class _StageViews(NamedTuple):
+    """The views one RK4 stage of :class:`BatchModel` reads and writes (``_stage``)."""
+
+    angles: np.ndarray
+    cos_out: np.ndarray
+    sin_out: np.ndarray
+    nu: np.ndarray
+    v_r: np.ndarray
+    cps: np.ndarray
+    current: np.ndarray
+    a: np.ndarray
+    sps: np.ndarray
+    pair: np.ndarray
+    b: np.ndarray
+    t1_vc: np.ndarray
+    cth: np.ndarray
+    t1_dc: np.ndarray
+    sth: np.ndarray
+    mdc_t1: np.ndarray
+    uw_c: np.ndarray
+    v_c: np.ndarray
+    vc_row: np.ndarray
+    nu_c: np.ndarray
+    qr: np.ndarray
+    nu_c_row: np.ndarray
+    rate_terms: np.ndarray
+    r: np.ndarray
+    r_tan: np.ndarray
+    vw_c: np.ndarray
+    tan_terms: np.ndarray
+    magnitude: np.ndarray
+    squares: np.ndarray
+    f_au: np.ndarray
+    au: np.ndarray
+    f_u: np.ndarray
+    u_r: np.ndarray
+    f_q: np.ndarray
+    q_r: np.ndarray
+    factors: np.ndarray
+    vwqr: np.ndarray
+    products: np.ndarray
+    r_r: np.ndarray
+    vr_rr: np.ndarray
+    r_products: np.ndarray
+    uu: np.ndarray
+    fins: np.ndarray
+    fin_terms: np.ndarray
+    fin_squares: np.ndarray
+    thrust_term: np.ndarray
+    thrust: np.ndarray
+    crossflow_in: np.ndarray
+    crossflow_terms: np.ndarray
+    terms_still: np.ndarray
+    terms: np.ndarray
+    dynamics: np.ndarray
+    theta_rate: np.ndarray
+    q: np.ndarray
+    psi_rate: np.ndarray
+
+
 class BatchModel:
     """
     The 5-DOF model over a fleet of N vehicles of one plant: states (10, N) at once.
@@ -886,11 +946,15 @@ class BatchModel:
     position rates of its four stages together, once, after them. The pitch bound and the
     yaw wrap of the plant are the caller's (the fleet's physics step). An instance keeps
     its work arrays between calls: one fleet per instance, not shared between threads.
+
+    At a fleet's size (about 100 vehicles) numpy costs per call, not per element: every
+    operation writes into a work array, and the views it reads and writes are made once
+    per fleet size (:meth:`_buffers`), not at each call.
     """
 
-    __slots__ = ('params', 'gain', 'gain_still_water', 'strip', '_n', '_terms', '_trig',
-                 '_stages', '_rates', '_abs', '_nu_c', '_rotated', '_pair', '_products',
-                 '_r_tan')
+    __slots__ = ('params', 'gain', 'gain_still_water', 'strip', '_n', '_terms', '_stages',
+                 '_rates', '_actuators', '_current', '_stage_views', '_kinematics',
+                 '_rk4_views')
 
     def __init__(self, params: VehicleParameters) -> None:
         """
@@ -913,99 +977,145 @@ class BatchModel:
         self._n = -1
 
     def _buffers(self, n: int) -> None:
-        """Size the work arrays for ``n`` vehicles (kept while the fleet's size is)."""
+        """Size the work arrays for ``n`` vehicles, make their views (kept while n is)."""
         self._n = n
-        self._terms = np.zeros((self.gain.shape[1], n))
-        # per RK4 stage: cos theta, cos psi, sin theta, sin psi; the state's rows 3..9
-        # (theta, psi, u, v, w, q, r); the state derivative. Zeros, so that a stage not
-        # yet written holds finite numbers (the position rates run over all four).
-        self._trig = np.zeros((_RK4_STAGES, 4, n))
+        forces = self.gain_still_water.shape[1]     # the current's terms come after
+        # Per RK4 stage: its terms, whose cos / sin rows are also the stage's trigonometry
+        # (read again by the kinematics), the state's rows 3..9 (theta, psi, u, v, w, q,
+        # r) and the state derivative. Zeros, so that a stage not yet written holds
+        # finite numbers (the position rates run over all four).
+        self._terms = np.zeros((_RK4_STAGES, self.gain.shape[1], n))
         self._stages = np.zeros((_RK4_STAGES, 7, n))
         self._rates = np.zeros((_RK4_STAGES, 10, n))
-        self._abs = np.empty((5, n))
-        self._nu_c = np.zeros((5, n))           # (u_c, v_c, w_c, 0, 0): the current, body
-        self._rotated = np.empty((4, n))        # -d_c, t_1, d_c, v_c (see _stage)
-        self._pair = np.empty((2, n))           # (e_c, -n_c)
-        self._products = np.empty((2, 2, n))
-        self._r_tan = np.empty(n)
+        self._actuators = np.zeros((3, 3, n))       # at the step's start, middle, end
+        self._current = np.zeros((3, n))            # NED, held over the step
+        rotated = np.zeros((4, n))      # -d_c, t_1, d_c, v_c (_stage's rotation)
+        pair = np.zeros((2, n))         # (e_c, -n_c)
+        a, b = np.zeros((2, 2, n))
+        nu_c = np.zeros((5, n))         # (u_c, v_c, w_c, 0, 0): the current, body axes
+        r_tan = np.zeros(n)
+        magnitude = np.zeros((5, n))    # |nu_r|
+        factors = np.zeros((3, n))      # (|u_r|, u_r, q), times (v_r, w_r, q, r)
+        i, j = BATCH_TERMS.index('cos theta'), BATCH_TERMS.index('Y_cf')
+        start, middle, end = self._actuators
+        self._stage_views = []
+        for k, actuators in enumerate((start, middle, middle, end)):
+            y, terms, out = self._stages[k], self._terms[k], self._rates[k]
+            trig = terms[i:i + 4]
+            cth, cps, sth, sps = trig
+            v_r = terms[0:5]
+            self._stage_views.append(_StageViews(
+                angles=y[:2], cos_out=trig[:2], sin_out=trig[2:], nu=y[2:], v_r=v_r,
+                # the current in body axes (_stage's rotation), and its rate terms
+                cps=cps, current=self._current[0:2], a=a, sps=sps, pair=pair, b=b,
+                t1_vc=rotated[1:4:2], cth=cth, t1_dc=rotated[1:3], sth=sth,
+                mdc_t1=rotated[0:2], uw_c=nu_c[0:3:2], v_c=nu_c[1], vc_row=rotated[3],
+                nu_c=nu_c, qr=y[5:, None], nu_c_row=nu_c[None, 0:3],
+                rate_terms=terms[forces:forces + 6].reshape(2, 3, n), r=y[6], r_tan=r_tan,
+                vw_c=nu_c[1:3], tan_terms=terms[forces + 6:],
+                # |x| x, (|u_r|, u_r, q) x (v_r, w_r, q, r), r (v_r, r)
+                magnitude=magnitude, squares=terms[5:10], f_au=factors[0],
+                au=magnitude[0], f_u=factors[1], u_r=v_r[0], f_q=factors[2], q_r=v_r[3],
+                factors=factors[:, None, :], vwqr=v_r[None, 1:],
+                products=terms[10:22].reshape(3, 4, n), r_r=v_r[4], vr_rr=v_r[1::3],
+                r_products=terms[22:24],
+                # the fins and the thrust
+                uu=terms[5], fins=actuators[1:], fin_terms=terms[24:26],
+                fin_squares=terms[26:28], thrust_term=terms[28], thrust=actuators[0],
+                # the strip cross-flow's inputs and rows (a plant's with one)
+                crossflow_in=v_r[1:3], crossflow_terms=terms[j:j + 4],
+                # the rates
+                terms_still=terms[:forces], terms=terms, dynamics=out[5:],
+                theta_rate=out[3], q=y[5], psi_rate=out[4]))
+        trig = self._terms[:, i:i + 4].transpose(1, 0, 2)
+        y, out = self._stages, self._rates
+        self._kinematics = (trig[0], trig[1], trig[2], trig[3], y[:, 2], y[:, 3], y[:, 4],
+                            out[:, 0], out[:, 1], out[:, 2], *np.zeros((3, _RK4_STAGES, n)))
+        k1, k2, k3, k4 = self._rates
+        self._rk4_views = (rotated, pair, y[0], y[1], y[2], y[3], k1[3:], k2[3:], k3[3:],
+                           np.zeros((7, n)), k1, k2, k3, k4, np.zeros((10, n)))
 
-    def _stage(self, k: int, actuators: np.ndarray, current: Optional[np.ndarray]) -> None:
+    def _stage(self, k: int, still_water: bool) -> None:
         """
         Stage ``k``'s dynamics: ``_rates[k, 3:]`` from ``_stages[k]`` (MATH.md §7).
 
-        Its cos / sin of theta, psi go to ``_trig[k]`` (the kinematics, :meth:`_positions`).
+        Its actuators and the current are the work arrays' (:meth:`_prepare`); its cos /
+        sin of theta, psi stay in ``_terms[k]`` for the kinematics (:meth:`_positions`).
         """
-        y, trig, terms = self._stages[k], self._trig[k], self._terms
-        np.cos(y[:2], out=trig[:2])
-        np.sin(y[:2], out=trig[2:])
-        cth, cps, sth, sps = trig
-        i = BATCH_TERMS.index('cos theta')
-        terms[i:i + 4] = trig
-        v_r = terms[0:5]
-        if current is None:
-            v_r[...] = y[2:]
-            gain = self.gain_still_water
+        (angles, cos_out, sin_out, nu, v_r,
+         cps, current, a, sps, pair, b, t1_vc, cth, t1_dc, sth, mdc_t1, uw_c, v_c, vc_row,
+         nu_c, qr, nu_c_row, rate_terms, r, r_tan, vw_c, tan_terms,
+         magnitude, squares, f_au, au, f_u, u_r, f_q, q_r, factors, vwqr, products, r_r,
+         vr_rr, r_products, uu, fins, fin_terms, fin_squares, thrust_term, thrust,
+         crossflow_in, crossflow_terms, terms_still, terms, dynamics, theta_rate, q,
+         psi_rate) = self._stage_views[k]
+        np.cos(angles, out=cos_out)
+        np.sin(angles, out=sin_out)
+        if still_water:
+            v_r[...] = nu
+            gain, used = self.gain_still_water, terms_still
         else:
             # nu_c = R^T v_c in two plane rotations: (t_1, v_c) by -psi of (n_c, e_c),
-            # then (u_c, w_c) by theta of (t_1, d_c); _rotated holds -d_c, t_1, d_c, v_c
-            a, b = self._products
-            rotated, nu_c = self._rotated, self._nu_c
-            np.multiply(cps, current[0:2], out=a)
-            np.multiply(sps, self._pair, out=b)
-            np.add(a, b, out=rotated[1:4:2])
-            np.multiply(cth, rotated[1:3], out=a)
-            np.multiply(sth, rotated[0:2], out=b)
-            np.add(a, b, out=nu_c[0:3:2])
-            nu_c[1] = rotated[3]
-            np.subtract(y[2:], nu_c, out=v_r)
-            gain = self.gain
-            j = self.gain_still_water.shape[1]      # the current's terms come last
-            np.multiply(y[5:, None], nu_c[None, 0:3],
-                        out=terms[j:j + 6].reshape(2, 3, self._n))
-            r_tan = self._r_tan
-            np.multiply(y[6], sth, out=r_tan)
+            # then (u_c, w_c) by theta of (t_1, d_c); rotated holds -d_c, t_1, d_c, v_c
+            np.multiply(cps, current, out=a)
+            np.multiply(sps, pair, out=b)
+            np.add(a, b, out=t1_vc)
+            np.multiply(cth, t1_dc, out=a)
+            np.multiply(sth, mdc_t1, out=b)
+            np.add(a, b, out=uw_c)
+            v_c[...] = vc_row
+            np.subtract(nu, nu_c, out=v_r)
+            np.multiply(qr, nu_c_row, out=rate_terms)
+            np.multiply(r, sth, out=r_tan)
             np.divide(r_tan, cth, out=r_tan)
-            np.multiply(r_tan, nu_c[1:3], out=terms[j + 6:])
-        magnitude = self._abs
+            np.multiply(r_tan, vw_c, out=tan_terms)
+            gain, used = self.gain, terms
         np.abs(v_r, out=magnitude)
-        np.multiply(magnitude, v_r, out=terms[5:10])
-        np.multiply(magnitude[0], v_r[1:], out=terms[10:14])
-        np.multiply(v_r[0], v_r[1:], out=terms[14:18])
-        np.multiply(v_r[3], v_r[1:], out=terms[18:22])
-        np.multiply(v_r[4], v_r[1::3], out=terms[22:24])
-        np.multiply(terms[5], actuators[1:], out=terms[24:26])
-        np.multiply(terms[24:26], actuators[1:], out=terms[26:28])
-        terms[28] = actuators[0]
+        np.multiply(magnitude, v_r, out=squares)
+        f_au[...] = au
+        f_u[...] = u_r
+        f_q[...] = q_r
+        np.multiply(factors, vwqr, out=products)
+        np.multiply(r_r, vr_rr, out=r_products)
+        np.multiply(uu, fins, out=fin_terms)
+        np.multiply(fin_terms, fins, out=fin_squares)
+        thrust_term[...] = thrust
         if self.strip:
             k_cf, a_cf = self.params.crossflow_coefficient, self.params.crossflow_half_length
-            force, moment = strip_crossflow_batch(v_r[1:3], np.array((v_r[4], -v_r[3])),
+            force, moment = strip_crossflow_batch(crossflow_in, np.array((v_r[4], -v_r[3])),
                                                   k_cf, a_cf)
-            i = BATCH_TERMS.index('Y_cf')
-            terms[i], terms[i + 2] = force
-            terms[i + 1], terms[i + 3] = moment
-        out = self._rates[k]
-        np.matmul(gain, terms[:gain.shape[1]], out=out[5:])
-        out[3] = y[5]                   # theta' = q, psi' = r / cos(theta)
-        np.divide(y[6], cth, out=out[4])
+            crossflow_terms[0], crossflow_terms[2] = force
+            crossflow_terms[1], crossflow_terms[3] = moment
+        np.matmul(gain, used, out=dynamics)
+        theta_rate[...] = q                 # theta' = q, psi' = r / cos(theta)
+        np.divide(r, cth, out=psi_rate)
 
     def _positions(self) -> None:
         """Write the position rates of the four stages: (x, y, z)' = R (u, v, w)."""
-        trig, y, out = self._trig, self._stages, self._rates
-        cth, cps, sth, sps = trig[:, 0], trig[:, 1], trig[:, 2], trig[:, 3]
-        u, v, w = y[:, 2], y[:, 3], y[:, 4]
-        uh = cth * u + sth * w          # kinematics, eqs. (4)-(8)
-        out[:, 0] = cps * uh - sps * v
-        out[:, 1] = sps * uh + cps * v
-        out[:, 2] = cth * w - sth * u
+        cth, cps, sth, sps, u, v, w, x_rate, y_rate, z_rate, uh, a, b = self._kinematics
+        np.multiply(cth, u, out=a)      # kinematics, eqs. (4)-(8)
+        np.multiply(sth, w, out=b)
+        np.add(a, b, out=uh)
+        np.multiply(cps, uh, out=a)
+        np.multiply(sps, v, out=b)
+        np.subtract(a, b, out=x_rate)
+        np.multiply(sps, uh, out=a)
+        np.multiply(cps, v, out=b)
+        np.add(a, b, out=y_rate)
+        np.multiply(cth, w, out=a)
+        np.multiply(sth, u, out=b)
+        np.subtract(a, b, out=z_rate)
 
     def _prepare(self, n: int, current: Optional[np.ndarray]) -> None:
         if n != self._n:
             self._buffers(n)
         if current is not None:
-            self._rotated[0] = -current[2]
-            self._rotated[2] = current[2]
-            self._pair[0] = current[1]
-            self._pair[1] = -current[0]
+            rotated, pair = self._rk4_views[:2]
+            self._current[...] = current
+            np.negative(current[2], out=rotated[0])
+            rotated[2] = current[2]
+            pair[0] = current[1]
+            np.negative(current[0], out=pair[1])
 
     def derivative(self, s: np.ndarray, actuators: np.ndarray,
                    current: Optional[np.ndarray] = None) -> np.ndarray:
@@ -1017,7 +1127,8 @@ class BatchModel:
         """
         self._prepare(s.shape[1], current)
         self._stages[0] = s[3:]
-        self._stage(0, actuators, current)
+        self._actuators[0] = actuators
+        self._stage(0, current is None)
         self._positions()
         return self._rates[0].copy()
 
@@ -1030,19 +1141,29 @@ class BatchModel:
         ``a_mid``, ``a1``; ``current`` as for :meth:`derivative`, held over the step.
         """
         self._prepare(s.shape[1], current)
-        stages, rates = self._stages, self._rates
-        y0 = s[3:]
-        stages[0] = y0
-        self._stage(0, a0, current)
-        np.add(y0, (0.5 * h) * rates[0, 3:], out=stages[1])
-        self._stage(1, a_mid, current)
-        np.add(y0, (0.5 * h) * rates[1, 3:], out=stages[2])
-        self._stage(2, a_mid, current)
-        np.add(y0, h * rates[2, 3:], out=stages[3])
-        self._stage(3, a1, current)
+        still = current is None
+        _, _, y0, y1, y2, y3, r0, r1, r2, step, k1, k2, k3, k4, total = self._rk4_views
+        actuators = self._actuators
+        actuators[0], actuators[1], actuators[2] = a0, a_mid, a1
+        y0[...] = s[3:]
+        self._stage(0, still)
+        np.multiply(r0, 0.5 * h, out=step)
+        np.add(y0, step, out=y1)
+        self._stage(1, still)
+        np.multiply(r1, 0.5 * h, out=step)
+        np.add(y0, step, out=y2)
+        self._stage(2, still)
+        np.multiply(r2, h, out=step)
+        np.add(y0, step, out=y3)
+        self._stage(3, still)
         self._positions()
-        k1, k2, k3, k4 = rates
-        return s + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        # s + h / 6 (k1 + 2 (k2 + k3) + k4)
+        np.add(k2, k3, out=total)
+        np.multiply(total, 2.0, out=total)
+        np.add(k1, total, out=total)
+        np.add(total, k4, out=total)
+        np.multiply(total, h / 6.0, out=total)
+        return s + total
 
 
 def _model_of(model_or_params: Union[VehicleModel, VehicleParameters, None]) -> VehicleModel:
