@@ -156,7 +156,7 @@ def coerce(value: Any, hint: Any, name: str) -> Any:
         ok = isinstance(value, str)
     elif origin is typing.Literal:
         ok = value in args and type(value) in {type(a) for a in args}
-    elif origin is tuple:
+    elif origin is tuple or inner is tuple:      # Tuple[...], tuple[...] or a bare tuple
         ok = isinstance(value, (list, tuple))
         if ok and args and args[-1] is Ellipsis:
             value = tuple(coerce(v, args[0], f'{name}[{i}]') for i, v in enumerate(value))

@@ -320,6 +320,7 @@ def test_the_local_dask_cluster_listens_on_loopback_without_a_dashboard():
     ([1, 2, 3], typing.Tuple[float, ...], (1.0, 2.0, 3.0)),
     ([], typing.Tuple[float, ...], ()),
     ([1, 'a'], typing.Tuple, (1, 'a')),
+    ([1, 'a'], tuple, (1, 'a')),                # a bare tuple: a list becomes a tuple
     ((4, 5), tuple[float, ...], (4.0, 5.0)),
     (3j, complex, 3j),                          # a type coerce does not know: passed on
     ('anything', 'ForwardReference', 'anything'),
