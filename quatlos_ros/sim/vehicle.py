@@ -1008,7 +1008,7 @@ class BatchModel:
                 angles=y[:2], cos_out=trig[:2], sin_out=trig[2:], nu=y[2:], v_r=v_r,
                 # the current in body axes (_stage's rotation), and its rate terms
                 cps=cps, current=self._current[0:2], a=a, sps=sps, pair=pair, b=b,
-                t1_vc=rotated[1:4:2], cth=cth, t1_dc=rotated[1:3], sth=sth,
+                t1_vc=rotated[1::2], cth=cth, t1_dc=rotated[1:3], sth=sth,
                 mdc_t1=rotated[0:2], uw_c=nu_c[0:3:2], v_c=nu_c[1], vc_row=rotated[3],
                 nu_c=nu_c, qr=y[5:, None], nu_c_row=nu_c[None, 0:3],
                 rate_terms=terms[forces:forces + 6].reshape(2, 3, n), r=y[6], r_tan=r_tan,
@@ -1027,9 +1027,9 @@ class BatchModel:
                 # the rates
                 terms_still=terms[:forces], terms=terms, dynamics=out[5:],
                 theta_rate=out[3], q=y[5], psi_rate=out[4]))
-        trig = self._terms[:, i:i + 4].transpose(1, 0, 2)
+        cth, cps, sth, sps = self._terms[:, i:i + 4].transpose(1, 0, 2)
         y, out = self._stages, self._rates
-        self._kinematics = (trig[0], trig[1], trig[2], trig[3], y[:, 2], y[:, 3], y[:, 4],
+        self._kinematics = (cth, cps, sth, sps, y[:, 2], y[:, 3], y[:, 4],
                             out[:, 0], out[:, 1], out[:, 2], *np.zeros((3, _RK4_STAGES, n)))
         k1, k2, k3, k4 = self._rates
         self._rk4_views = (rotated, pair, y[0], y[1], y[2], y[3], k1[3:], k2[3:], k3[3:],
@@ -1084,8 +1084,7 @@ class BatchModel:
             k_cf, a_cf = self.params.crossflow_coefficient, self.params.crossflow_half_length
             force, moment = strip_crossflow_batch(crossflow_in, np.array((v_r[4], -v_r[3])),
                                                   k_cf, a_cf)
-            crossflow_terms[0], crossflow_terms[2] = force
-            crossflow_terms[1], crossflow_terms[3] = moment
+            crossflow_terms[...] = force[0], moment[0], force[1], moment[1]   # Y N Z M
         np.matmul(gain, used, out=dynamics)
         theta_rate[...] = q                 # theta' = q, psi' = r / cos(theta)
         np.divide(r, cth, out=psi_rate)

@@ -367,6 +367,20 @@ def test_the_batch_model_resizes_and_forgets_the_current_between_calls():
         np.testing.assert_allclose(again[:, 0], still, rtol=1e-12, atol=1e-12)
 
 
+def test_the_batch_model_keeps_its_work_arrays_while_the_fleet_keeps_its_size():
+    """Its per-call cost is numpy's calls alone: no new work arrays or views per step."""
+    batch = vehicle.BatchModel(_PLANTS['remus100'])
+    s = np.tile(np.array((0.0, 0.0, 0.0, 0.1, 0.2, 1.5, 0.0, 0.0, 0.0, 0.0))[:, None], 4)
+    a = np.tile(np.array((10.0, 0.05, -0.02))[:, None], 4)
+    first = batch.rk4_step(s, a, a, a, None, 0.02)
+    work = batch._terms, batch._stage_views
+    second = batch.rk4_step(s, a, a, a, np.zeros((3, 4)), 0.02)
+    assert batch._terms is work[0] and batch._stage_views is work[1]
+    np.testing.assert_allclose(first, second, rtol=1e-14, atol=1e-14)   # zero current
+    batch.rk4_step(s[:, :3], a[:, :3], a[:, :3], a[:, :3], None, 0.02)
+    assert batch._terms is not work[0] and batch._terms.shape[-1] == 3
+
+
 @settings(max_examples=60, deadline=None)
 @given(v=_number(-2.0, 2.0), r=_number(-2.0, 2.0))
 def test_the_strip_cross_flow_over_arrays_is_the_scalar_integral(v, r):
