@@ -1,4 +1,5 @@
-# Single entry point: `make demo`, `make test`, `make bench`, `make mutation`.
+# Single entry point: `make demo`, `make test`, `make bench`, `make mutation` (and
+# `make mutation-ros` for the ROS edge).
 # Each target builds the virtual environment from nothing if needed and installs the
 # package non-editably (data files and the ament index only land that way).
 
@@ -13,7 +14,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_STATIC_PEERS := 127.0.0.1
 export AMENT_PREFIX_PATH := $(abspath $(VENV))$(if $(AMENT_PREFIX_PATH),:$(AMENT_PREFIX_PATH))
 
-.PHONY: mutation-sample venv install test test-full demo bench lint mutation clean
+.PHONY: mutation-sample venv install test test-full demo bench lint mutation mutation-ros clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -81,6 +82,39 @@ mutation: $(MVENV)/.deps
 	$(MBIN)/python mutation/report.py --wall-time $$(( $$(date +%s) - start )) \
 	  $(if $(MODULES),--modules $(MODULES))
 
+# Mutation testing of the ROS edge (docs/mutation-testing.md, "Outside the core"): the
+# files ROS_MUTATE names against the tests ROS_MUTATION_TESTS names, in a copy of the tree
+# (out/mutation-ros: the working tree's files, tracked or new) whose [mutmut] section
+# mutation/ros_config.py rewrites, with a venv of its own that has rclpy and the test extra
+# but not the package. Incremental like `make mutation` (the copy keeps its verdicts).
+# Report: out/mutation-ros/out/mutation/report.md. MUTATION_JOBS workers.
+RVENV              ?= .venv-mutation-ros
+RBIN               := $(abspath $(RVENV))/bin
+ROS_MUTATE         ?= quatlos_ros/ros/wire.py quatlos_ros/ros/conversions.py
+ROS_MUTATION_TESTS ?= test/node/test_wire.py test/node/test_conversions.py
+
+$(RVENV)/.deps: setup.py package.xml Makefile
+	$(PYTHON) -m venv $(RVENV)
+	$(RBIN)/python -m pip install --quiet --upgrade pip
+	$(RBIN)/python -m pip install --quiet ".[ros,test]" "mutmut==3.10.*" "setuptools<80"
+	$(RBIN)/python -m pip uninstall --quiet --yes quatlos_ros
+	touch $@
+
+mutation-ros: $(RVENV)/.deps
+	@if $(RBIN)/python -m pip show --quiet quatlos_ros 2>/dev/null; then \
+	  echo "$(RVENV) has quatlos_ros installed: the tests would not see the mutants"; exit 1; fi
+	@mkdir -p out/mutation-ros
+	git ls-files -z --cached --others --exclude-standard \
+	  | tar --null --ignore-failed-read -T - -cf - | tar -xf - -C out/mutation-ros
+	$(RBIN)/python mutation/ros_config.py out/mutation-ros/setup.cfg \
+	  --mutate $(ROS_MUTATE) --tests $(ROS_MUTATION_TESTS)
+	@echo "mutmut: $(ROS_MUTATE), $(MUTATION_JOBS) worker(s); log in out/mutation-ros/mutmut.log"
+	@cd out/mutation-ros && start=$$(date +%s); \
+	AMENT_PREFIX_PATH=$(abspath $(RVENV)) nice -n 19 $(RBIN)/mutmut run \
+	  --max-children $(MUTATION_JOBS) > mutmut.log 2>&1 || { tail -c 3000 mutmut.log; exit 1; }; \
+	$(RBIN)/python mutation/report.py --wall-time $$(( $$(date +%s) - start )) \
+	  --modules $(ROS_MUTATE)
+
 # A seeded random sample of the mutants without a verdict, run and turned into an estimate
 # of each package's score with its 95 % interval (mutation/sample.py): minutes, not the
 # hours of the rest. Needs the copy a `make mutation` made (it may have been stopped).
@@ -97,4 +131,4 @@ mutation-sample: $(MVENV)/.deps
 	$(MBIN)/python mutation/sample.py estimate
 
 clean:
-	rm -rf $(VENV) $(MVENV) build install log out *.egg-info
+	rm -rf $(VENV) $(MVENV) $(RVENV) build install log out *.egg-info

@@ -125,7 +125,8 @@ def collect(modules, equivalents):
     entries = equivalents['mutant']
     used = [False] * len(entries)
     rows, survivors = [], []
-    for path in sorted(str(p) for p in walk_mutatable_files()):
+    mutatable = sorted(str(p) for p in walk_mutatable_files())
+    for path in mutatable:
         if modules and path not in modules:
             continue
         data = SourceFileMutationData(path=path)
@@ -167,7 +168,9 @@ def collect(modules, equivalents):
         rows.append(counts)
     stale = []
     for entry, matched in zip(entries, used):
-        if matched or (modules and entry['file'] not in modules):
+        # an entry of a file this run does not mutate (make mutation-ros's, in make
+        # mutation) is not stale
+        if matched or entry['file'] not in (modules or mutatable):
             continue
         stale.append(dict(entry, why=_why_unmatched(entry)))
     return rows, survivors, stale
