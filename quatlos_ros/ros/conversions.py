@@ -287,7 +287,7 @@ def path_to_waypoints(msg: Path) -> Tuple[np.ndarray, str]:
     own ``header.frame_id`` is non-empty and differs from the path's raises ``ValueError``.
     """
     frame_id = msg.header.frame_id
-    points = np.empty((len(msg.poses), 3), dtype=float)
+    points = np.zeros((len(msg.poses), 3))
     for i, pose in enumerate(msg.poses):
         pose_frame = pose.header.frame_id
         if pose_frame and pose_frame != frame_id:
@@ -313,7 +313,7 @@ def waypoints_to_path(points: Sequence[Sequence[float]], frame_id: str,
     if stamp is not None:
         msg.header.stamp = stamp
     poses = []
-    for p in np.asarray(points, dtype=float).reshape(-1, 3).tolist():
+    for p in np.reshape(points, (-1, 3)).tolist():     # set_point makes them floats
         pose = PoseStamped()
         pose.header.frame_id = frame_id
         if stamp is not None:

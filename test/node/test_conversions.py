@@ -147,8 +147,18 @@ def test_odometry_to_state_normalises_a_non_unit_quaternion():
 
 
 def test_odometry_to_state_refuses_a_zero_quaternion():
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError) as info:
         conv.odometry_to_state(_odometry(attitude=(0.0, 0.0, 0.0, 0.0)))
+    assert str(info.value) == 'orientation quaternion is zero or not finite'
+
+
+def test_odometry_to_state_takes_a_quaternion_of_the_least_norm_and_refuses_below():
+    tiny = conv.MIN_QUATERNION_NORM
+    state = conv.odometry_to_state(_odometry(attitude=(tiny, 0.0, 0.0, 0.0)))
+    assert state.attitude == (1.0, 0.0, 0.0, 0.0)
+    with pytest.raises(ValueError):
+        conv.odometry_to_state(_odometry(attitude=(math.nextafter(tiny, 0.0), 0.0, 0.0,
+                                                   0.0)))
 
 
 def test_valid_odometry_passes_validation():
@@ -258,6 +268,18 @@ def test_path_round_trip_through_serialisation():
     np.testing.assert_array_equal(waypoints, points)
     assert msg.header.stamp.sec == 3
     assert all(p.pose.orientation.w == 1.0 for p in msg.poses)
+
+
+def test_each_coordinate_of_a_path_lands_in_its_own_column():
+    points = [[1.0, 2.0, 3.0], [-4.0, -5.0, -6.0]]
+    waypoints, _ = conv.path_to_waypoints(conv.waypoints_to_path(points, 'world_ned'))
+    np.testing.assert_array_equal(waypoints, points)
+    assert waypoints.dtype == np.float64
+
+
+def test_waypoints_that_are_no_3_vectors_are_refused_with_a_value_error():
+    with pytest.raises(ValueError):
+        conv.waypoints_to_path([[0.0, 1.0], [2.0, 3.0]], 'world_ned')
 
 
 def test_waypoints_to_path_accepts_integer_lists():
