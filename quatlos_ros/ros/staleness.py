@@ -20,6 +20,7 @@ restart, a bag loop) and on :meth:`reset`.
 """
 
 import enum
+from typing import Optional
 
 
 class OdometryVerdict(enum.Enum):
@@ -45,7 +46,7 @@ class StalenessMonitor:
         """Start fresh, with no odometry yet and no stamp order."""
         self.timeout_ns = int(timeout_ns)
         self._stale = False
-        self._last_stamp_ns = -1          # newest accepted stamp; -1: any stamp passes
+        self._last_stamp_ns: Optional[int] = None     # newest accepted; None: any passes
         self._received = 0                # accepted odometry messages, ever
         self._seen = 0                    # that count at the last check
         self._out_of_order = 0
@@ -74,7 +75,8 @@ class StalenessMonitor:
 
     def on_odometry(self, stamp_ns: int) -> OdometryVerdict:
         """Judge one valid odometry message by its stamp (ns); no clock is read."""
-        if stamp_ns < self._last_stamp_ns:
+        last = self._last_stamp_ns
+        if last is not None and stamp_ns < last:
             self._out_of_order += 1
             return OdometryVerdict.OUT_OF_ORDER
         self._last_stamp_ns = stamp_ns
@@ -102,16 +104,16 @@ class StalenessMonitor:
         if age_ns < 0:
             # The node clock jumped back (simulation restart, bag loop): start over.
             self._arrival_ns = now_ns
-            self._last_stamp_ns = -1
+            self._last_stamp_ns = None
             return False
         clock_frozen = steady_ns - self._clock_moved_steady_ns > self.timeout_ns
         if self._stale or not (age_ns > self.timeout_ns or clock_frozen):
             return False
         self._stale = True
         # A publisher that restarted its clock must be able to come back.
-        self._last_stamp_ns = -1
+        self._last_stamp_ns = None
         return True
 
     def reset(self) -> None:
         """Forget the stamp order (the path was dropped: any stamp may start again)."""
-        self._last_stamp_ns = -1
+        self._last_stamp_ns = None

@@ -233,6 +233,38 @@ def test_stale_exactly_when_the_last_arrival_is_older_than_the_timeout(steps):
         assert run.monitor.stale == (run.now - arrival > TIMEOUT or frozen)
 
 
-@pytest.mark.parametrize('stamp', [0, 1, S, 2 ** 62])
+@pytest.mark.parametrize('stamp', [-S, 0, 1, S, 2 ** 62])
 def test_the_first_stamp_is_always_accepted(stamp):
     assert Run().odometry(stamp) is OdometryVerdict.ACCEPTED
+
+
+def _reset(run):
+    run.monitor.reset()
+
+
+def _went_stale(run):
+    for _ in range(6):
+        run.tick()
+    assert run.monitor.stale
+
+
+def _clock_jumped_back(run):
+    run.now = 3 * S
+    run.tick(node_dt=0)
+
+
+@pytest.mark.parametrize('forget', [_reset, _went_stale, _clock_jumped_back])
+@pytest.mark.parametrize('stamp', [-S, 0])
+def test_once_the_order_is_forgotten_any_stamp_passes_even_the_earliest(forget, stamp):
+    run = Run(now=500 * S)
+    run.odometry(500 * S)
+    run.tick()
+    forget(run)
+    assert run.odometry(stamp) is not OdometryVerdict.OUT_OF_ORDER
+    assert run.odometry(stamp - 1) is OdometryVerdict.OUT_OF_ORDER     # the order again
+
+
+def test_a_node_clock_that_never_moved_since_the_start_is_stale_after_the_timeout():
+    """No /clock yet (the simulator never started): the steady clock decides, from start."""
+    run = Run()
+    assert [run.tick(node_dt=0) for _ in range(6)] == [False] * 5 + [True]
