@@ -43,14 +43,14 @@ class Lockstep:
     def __init__(self, timeout_ns: int) -> None:
         """Start holding, with nothing published yet."""
         self.timeout_ns = int(timeout_ns)
-        self._answered = False
+        self._holding = True
         self._awaiting_ns: Optional[int] = None
         self._deadline_ns: Optional[int] = None
 
     @property
     def holding(self) -> bool:
         """Return whether no answer has come since the start or the last re-arm."""
-        return not self._answered
+        return self._holding
 
     @property
     def awaiting_ns(self) -> Optional[int]:
@@ -68,17 +68,17 @@ class Lockstep:
             return Action.DROP
         self._awaiting_ns = None       # a second answer for the same stamp is dropped
         self._deadline_ns = None
-        self._answered = True
+        self._holding = False
         return Action.ADVANCE
 
     def timeout(self, now_ns: int) -> Action:
         """Handle the answer timer firing at steady time ``now_ns``: WAIT, REPUBLISH, advance."""
         if self._deadline_ns is None or now_ns < self._deadline_ns:
             return Action.WAIT
-        if not self._answered:
+        if self._holding:
             return Action.REPUBLISH
         return Action.ADVANCE_ON_TIMEOUT
 
     def rearm(self) -> None:
         """Hold again until the next answer (``sim/reset``)."""
-        self._answered = False
+        self._holding = True

@@ -41,8 +41,8 @@ class LogLimiter:
             self._held[key] = self._held.get(key, 0) + 1
             return False
         self._next[key] = now + self._period
-        held = self._held.pop(key, 0)
-        if held:
-            message = f'{message} [{held} more like it in the last {self._period:g} s]'
+        if key in self._held:           # lines held back since this key's last one
+            message = (f'{message} [{self._held.pop(key)} more like it in the last '
+                       f'{self._period:g} s]')
         log(message)
         return True

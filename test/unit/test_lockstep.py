@@ -208,3 +208,27 @@ def test_step_clock_is_the_rounded_exact_time(steps, rate):
 def test_step_clock_refuses_a_negative_start_or_a_non_positive_rate(start, rate):
     with pytest.raises(ValueError):
         StepClock(start, rate)
+
+
+def test_the_states_are_plain_booleans_and_nothing_is_awaited_after_an_answer():
+    lockstep = Lockstep(TIMEOUT)
+    assert lockstep.holding is True and lockstep.awaiting_ns is None
+    lockstep.published(5 * S, 7 * S)
+    assert lockstep.awaiting_ns == 5 * S
+    assert lockstep.answer(5 * S) is Action.ADVANCE
+    assert lockstep.holding is False and lockstep.awaiting_ns is None
+    # Answered, nothing published since: the timer has no deadline to act on, however late.
+    assert lockstep.timeout(7 * S + 100 * TIMEOUT) is Action.WAIT
+    lockstep.rearm()
+    assert lockstep.holding is True
+
+
+def test_step_clock_advances_one_step_by_default():
+    clock = StepClock(0.0, 50.0)
+    assert clock.advance() == 20_000_000 and clock.steps == 1
+
+
+def test_step_clock_names_both_values_when_it_refuses_them():
+    with pytest.raises(ValueError, match=r'start_time >= 0 s and physics_rate > 0 Hz; '
+                                         r'got -1.0, 50.0'):
+        StepClock(-1.0, 50.0)

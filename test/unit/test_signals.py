@@ -55,3 +55,20 @@ def test_without_a_signal_release_restores_the_previous_handlers(saved_handlers)
     stop.release()
     for signum in signals.STOP_SIGNALS:
         assert signal.getsignal(signum) is previous
+
+
+def test_a_handler_python_did_not_install_is_restored_as_the_default(saved_handlers,
+                                                                     monkeypatch):
+    # signal.signal returns None for a previous handler installed outside Python (C code).
+    real_signal = signal.signal
+    previous = {}
+
+    def install(signum, handler):
+        previous[signum] = real_signal(signum, handler)
+        return None if handler is not signal.SIG_DFL else previous[signum]
+    monkeypatch.setattr(signals.signal, 'signal', install)
+    stop = signals.StopSignals()
+    stop.release()
+    monkeypatch.undo()
+    for signum in signals.STOP_SIGNALS:
+        assert signal.getsignal(signum) is signal.SIG_DFL
