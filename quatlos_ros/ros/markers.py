@@ -14,6 +14,9 @@ Builders only (``visualization_msgs``); the guidance node decides when to publis
   law follows, :func:`active_track`: the segment p_k to p_k+1, or on a fillet the arc's
   tangent at the foot point) and ``los`` (an ARROW from the vehicle to the LOS point),
   stamped with the odometry; published at most every :data:`MARKER_PERIOD` s.
+
+Every marker is id 0 of its namespace, action ADD (the message's defaults), in the pose
+of its frame (identity orientation); colours and widths are the ``_STYLE`` table's.
 """
 
 from typing import List, Optional, Sequence, Tuple
@@ -32,9 +35,28 @@ MARKER_PERIOD = 0.2
 #: Path markers carry at most this many points (longer paths are decimated for display).
 MAX_MARKER_POINTS = 5000
 
+#: Appearance only, per namespace: RGBA in [0, 1] and the line width (LINE_*) or the
+#: shaft diameter, head diameter and head length (ARROW), m. Any colour with alpha > 0
+#: and any positive size draw the same information, so these are not mutated (the tests
+#: check that they are valid).
+_STYLE = {
+    'path': ((0.2, 0.6, 1.0, 1.0), (0.2,)),  # pragma: no mutate
+    'waypoints': ((1.0, 0.8, 0.0, 0.35), ()),  # pragma: no mutate
+    'active_segment': ((1.0, 0.2, 0.2, 1.0), (0.5,)),  # pragma: no mutate
+    'los': ((0.1, 1.0, 0.3, 1.0), (0.15, 0.4, 0.6)),  # pragma: no mutate
+}
 
-def _color(r: float, g: float, b: float, a: float) -> ColorRGBA:
-    return ColorRGBA(r=float(r), g=float(g), b=float(b), a=float(a))
+
+def _marker(ns: str, kind: int, frame_id: str, points: List[Point]) -> Marker:
+    """Return marker 0 of namespace ``ns``: its type, frame, points and ``_STYLE``."""
+    (r, g, b, a), sizes = _STYLE[ns]
+    marker = Marker(ns=ns, type=kind, points=points,          # id 0, ADD: the defaults
+                    color=ColorRGBA(r=r, g=g, b=b, a=a))
+    marker.header.frame_id = frame_id
+    marker.pose.orientation.w = 1.0
+    for axis, size in zip('xyz', sizes):
+        setattr(marker.scale, axis, size)
+    return marker
 
 
 def _points(rows: Sequence[Sequence[float]]) -> List[Point]:
@@ -57,18 +79,12 @@ def path_markers(waypoints: np.ndarray, frame_id: str, acceptance_radius: float,
     The line follows ``flown_path`` ((M, 3) NED m, the fillets drawn), or the waypoints
     without one.
     """
-    corners = _points(decimate(np.asarray(waypoints, dtype=float)).tolist())
+    corners = _points(decimate(np.asarray(waypoints)).tolist())
     line = corners if flown_path is None or len(flown_path) < 2 else _points(
-        decimate(np.asarray(flown_path, dtype=float)).tolist())
-    path = Marker(ns='path', id=0, type=Marker.LINE_STRIP, action=Marker.ADD,
-                  points=line, color=_color(0.2, 0.6, 1.0, 1.0))
-    path.scale.x = 0.2
-    spheres = Marker(ns='waypoints', id=0, type=Marker.SPHERE_LIST, action=Marker.ADD,
-                     points=corners, color=_color(1.0, 0.8, 0.0, 0.35))
+        decimate(np.asarray(flown_path)).tolist())
+    path = _marker('path', Marker.LINE_STRIP, frame_id, line)
+    spheres = _marker('waypoints', Marker.SPHERE_LIST, frame_id, corners)
     spheres.scale.x = spheres.scale.y = spheres.scale.z = float(2.0 * acceptance_radius)
-    for marker in (path, spheres):
-        marker.header.frame_id = frame_id
-        marker.pose.orientation.w = 1.0
     return MarkerArray(markers=[path, spheres])
 
 
@@ -93,19 +109,10 @@ def dynamic_markers(stamp: Time, frame_id: str, position: Sequence[float],
                     track_from: Sequence[float], track_to: Sequence[float],
                     los_point: Sequence[float]) -> MarkerArray:
     """Build the active track (:func:`active_track`) and the LOS arrow (vehicle to LOS point)."""
-    segment = Marker(ns='active_segment', id=0, type=Marker.LINE_LIST, action=Marker.ADD,
-                     points=_points((track_from, track_to)),
-                     color=_color(1.0, 0.2, 0.2, 1.0))
-    segment.scale.x = 0.5
-    arrow = Marker(ns='los', id=0, type=Marker.ARROW, action=Marker.ADD,
-                   points=_points((position, los_point)), color=_color(0.1, 1.0, 0.3, 1.0))
-    arrow.scale.x = 0.15   # shaft diameter
-    arrow.scale.y = 0.4    # head diameter
-    arrow.scale.z = 0.6    # head length
-    for marker in (segment, arrow):
-        marker.header.frame_id = frame_id
-        marker.header.stamp = stamp
-        marker.pose.orientation.w = 1.0
+    segment = _marker('active_segment', Marker.LINE_LIST, frame_id,
+                      _points((track_from, track_to)))
+    arrow = _marker('los', Marker.ARROW, frame_id, _points((position, los_point)))
+    segment.header.stamp = arrow.header.stamp = stamp
     return MarkerArray(markers=[segment, arrow])
 
 

@@ -142,6 +142,49 @@ def test_simulator_status_while_holding():
     assert status.message.startswith('lockstep: holding')
 
 
+def test_every_guidance_value_is_its_report_field():
+    """Each counter its own number, each flag both ways: no value stands in for another."""
+    g, out = _following()
+    report = diag.GuidanceReport(
+        state='following', path_state='following', enabled=False, progress=g.progress,
+        accepted_paths=3, rejected_paths=5, last_rejection='too_few: one pose',
+        rejected_odometry=7, last_odometry_rejection='speed', out_of_order_odometry=11,
+        callback_errors=13, last_parameter_refusal='lookahead', odometry_age=0.5,
+        last_output=out._replace(turning=True), law='los')
+    values = _values(diag.guidance_status(report, '/guidance'))
+    assert {k: values[k] for k in (
+        diag.GUIDANCE_OUTPUT, diag.GUIDANCE_ACCEPTED_PATHS, diag.GUIDANCE_REJECTED_PATHS,
+        diag.GUIDANCE_LAST_REJECTION_REASON, diag.GUIDANCE_REJECTED_ODOMETRY,
+        diag.GUIDANCE_LAST_ODOMETRY_REJECTION_REASON, diag.GUIDANCE_OUT_OF_ORDER_ODOMETRY,
+        diag.GUIDANCE_CALLBACK_ERRORS, diag.GUIDANCE_LAST_PARAMETER_REFUSAL,
+        diag.GUIDANCE_ON_FILLET, diag.GUIDANCE_DISTANCE_TO_GO)} == {
+        diag.GUIDANCE_OUTPUT: 'paused', diag.GUIDANCE_ACCEPTED_PATHS: '3',
+        diag.GUIDANCE_REJECTED_PATHS: '5',
+        diag.GUIDANCE_LAST_REJECTION_REASON: 'too_few: one pose',
+        diag.GUIDANCE_REJECTED_ODOMETRY: '7',
+        diag.GUIDANCE_LAST_ODOMETRY_REJECTION_REASON: 'speed',
+        diag.GUIDANCE_OUT_OF_ORDER_ODOMETRY: '11', diag.GUIDANCE_CALLBACK_ERRORS: '13',
+        diag.GUIDANCE_LAST_PARAMETER_REFUSAL: 'lookahead', diag.GUIDANCE_ON_FILLET: 'true',
+        diag.GUIDANCE_DISTANCE_TO_GO: f'{g.progress.distance_to_go:.3f}'}
+    enabled = diag.guidance_status(diag.GuidanceReport('idle', 'idle', True), '/guidance')
+    assert _values(enabled)[diag.GUIDANCE_OUTPUT] == 'enabled'
+    assert _values(enabled)[diag.GUIDANCE_DISTANCE_TO_GO] == ''
+
+
+def test_every_simulator_value_is_its_report_field():
+    counters = {name: 2 + i for i, name in enumerate(diag.SIMULATOR_COUNTERS)}
+    report = diag.SimulatorReport(1.0, 2.0, lockstep=True, holding=False, pitch_limited=True,
+                                  last_rejection='not unit', counters=counters)
+    values = _values(diag.simulator_status(report, '/s'))
+    assert {name: values[name] for name in diag.SIMULATOR_COUNTERS} == {
+        name: str(n) for name, n in counters.items()}
+    assert (values[diag.SIMULATOR_LOCKSTEP], values[diag.SIMULATOR_PITCH_LIMITED],
+            values[diag.SIMULATOR_LAST_REJECTION]) == ('true', 'true', 'not unit')
+    free = _values(diag.simulator_status(diag.SimulatorReport(1.0, 2.0, False, False), '/s'))
+    assert (free[diag.SIMULATOR_LOCKSTEP], free[diag.SIMULATOR_PITCH_LIMITED]) == (
+        'false', 'false')
+
+
 # ----------------------------------------------------------------------------- markers
 
 def test_path_markers_show_the_line_and_the_acceptance_spheres():
@@ -209,3 +252,48 @@ def test_dynamic_markers_show_the_active_segment_and_the_los_arrow():
     assert [(p.x, p.y, p.z) for p in segment.points] == [(0.0, 0.0, 0.0), (60.0, 0.0, 6.0)]
     assert segment.header.stamp == arrow.header.stamp == stamp
     assert markers.delete_all().markers[0].action == Marker.DELETEALL
+
+
+def _all_markers():
+    waypoints = np.array([[0.0, 0.0, 0.0], [60.0, 0.0, 6.0], [60.0, 60.0, 6.0]])
+    return (list(markers.path_markers(waypoints, 'world_ned', 3.0).markers)
+            + list(markers.dynamic_markers(Time(sec=1), 'world_ned', (1.0, 2.0, 3.0),
+                                           (0.0, 0.0, 0.0), (60.0, 0.0, 6.0),
+                                           (9.0, 0.0, 1.0)).markers))
+
+
+def test_every_marker_is_id_0_of_its_namespace_added_in_its_frame_with_its_style():
+    shown = _all_markers()
+    assert [(m.ns, m.id, m.action) for m in shown] == [
+        (ns, 0, Marker.ADD) for ns in ('path', 'waypoints', 'active_segment', 'los')]
+    for m in shown:
+        o = m.pose.orientation
+        assert (o.x, o.y, o.z, o.w) == (0.0, 0.0, 0.0, 1.0), m.ns    # a unit quaternion
+        assert m.header.frame_id == 'world_ned'
+        colour, sizes = markers._STYLE[m.ns]
+        assert (m.color.r, m.color.g, m.color.b, m.color.a) == pytest.approx(colour)
+        assert all(0.0 <= c <= 1.0 for c in colour) and colour[3] > 0.0, m.ns
+        assert (m.scale.x, m.scale.y, m.scale.z)[:len(sizes)] == pytest.approx(sizes)
+        assert all(size > 0.0 for size in sizes)
+    arrow = shown[-1]
+    assert (arrow.scale.x, arrow.scale.y, arrow.scale.z) == pytest.approx((0.15, 0.4, 0.6))
+
+
+def test_decimation_keeps_every_kth_point_and_the_last():
+    waypoints = np.column_stack([np.arange(11.0), np.zeros(11), np.zeros(11)])
+    shown = markers.decimate(waypoints, max_points=5)            # k = ceil(11 / 5) = 3
+    assert shown[:, 0].tolist() == [0.0, 3.0, 6.0, 9.0, 10.0]
+
+
+def test_a_flown_path_of_two_points_is_drawn_as_given():
+    waypoints = np.array([[0.0, 0.0, 0.0], [60.0, 0.0, 6.0], [60.0, 60.0, 6.0]])
+    flown = np.array([[1.0, 1.0, 1.0], [2.0, 2.0, 2.0]])
+    line, _ = markers.path_markers(waypoints, 'world_ned', 3.0, flown).markers
+    assert [(p.x, p.y, p.z) for p in line.points] == [(1.0, 1.0, 1.0), (2.0, 2.0, 2.0)]
+
+
+@pytest.mark.parametrize('missing', ['track_from', 'track_to'])
+def test_without_either_end_of_a_track_the_active_segment_is_drawn(missing):
+    _, out = _following()
+    out = out._replace(**{missing: None})
+    assert markers.active_track(out) == (out.wp_from, out.wp_to)
