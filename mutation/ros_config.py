@@ -4,8 +4,9 @@ Point a copy of the tree's mutmut configuration at the ROS edge (``make mutation
 ``make mutation`` mutates the ROS-free core against ``test/unit`` (``[mutmut]`` in
 setup.cfg). The ROS edge's tests need rclpy, so ``make mutation-ros`` runs mutmut in a
 copy of the tree (``out/mutation-ros``) with a venv of its own; this rewrites that copy's
-``[mutmut]`` section: only the given modules are mutated, only the given tests run. The
-other settings (the copied files, the timeout, the Hypothesis profile) stay as the core's.
+``[mutmut]`` section: only the given modules are mutated, only the given tests run, and
+the mutants are forked from mutmut's fork server (see ``configure``). The other settings
+(the copied files, the timeout, the Hypothesis profile) stay as the core's.
 
     python mutation/ros_config.py out/mutation-ros/setup.cfg
         --mutate quatlos_ros/ros/wire.py --tests test/node/test_wire.py
@@ -33,7 +34,7 @@ def configure(path: str, mutate: list, tests: list) -> None:
         raise SystemExit(f'no such file in {root}: {" ".join(missing)}')
     # mutmut mutates a file again only when its source changes, not when only_mutate
     # does: a new selection starts from a fresh copy of the mutants.
-    selection = '\n'.join(['mutate'] + mutate + ['tests'] + tests) + '\n'
+    selection = '\n'.join(['mutate'] + mutate + ['tests'] + tests + ['forkserver']) + '\n'
     record = os.path.join(root, SELECTION)
     try:
         with open(record, encoding='utf-8') as f:
@@ -52,6 +53,10 @@ def configure(path: str, mutate: list, tests: list) -> None:
     section['only_mutate'] = '\n' + '\n'.join(mutate)
     section.pop('do_not_mutate', None)     # the core's exclusions are not in ros/
     section['pytest_add_cli_args_test_selection'] = '\n' + '\n'.join(tests)
+    # A process that has started rclpy cannot fork a working one (DDS's threads are not
+    # carried over: the child hangs in its first rclpy.init); mutmut's fork server forks
+    # every mutant from a process that has only imported the tests.
+    section['process_isolation'] = 'forkserver'
     with open(path, 'w', encoding='utf-8') as f:
         config.write(f)
 
