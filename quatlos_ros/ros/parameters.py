@@ -31,7 +31,6 @@ from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy
-from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 
@@ -54,8 +53,7 @@ _DURABILITY = {'volatile': DurabilityPolicy.VOLATILE,
 
 def qos_from_dict(spec: Mapping[str, Any]) -> QoSProfile:
     """Build a keep-last ``QoSProfile`` from ``{'reliability', 'durability', 'depth'}``."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST,
-                      depth=int(spec['depth']),
+    return QoSProfile(depth=int(spec['depth']),     # history: keep last, rclpy's default
                       reliability=_RELIABILITY[spec['reliability']],
                       durability=_DURABILITY[spec['durability']])
 
@@ -123,19 +121,18 @@ def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
         constraints.append(spec.constraints)
     desc = ParameterDescriptor(
         name=spec.name, type=spec.ros_type.value, description=text,
-        additional_constraints='; '.join(constraints), read_only=spec.read_only,
-        dynamic_typing=False)
+        additional_constraints='; '.join(constraints), read_only=spec.read_only)
     if spec.from_value is not None or spec.to_value is not None:
         lo = spec.from_value
         hi = spec.to_value
         if spec.ros_type == Parameter.Type.DOUBLE:
             desc.floating_point_range = [FloatingPointRange(
                 from_value=float(-1e300 if lo is None else lo),
-                to_value=float(1e300 if hi is None else hi), step=0.0)]
+                to_value=float(1e300 if hi is None else hi))]
         elif spec.ros_type == Parameter.Type.INTEGER:
             desc.integer_range = [IntegerRange(
                 from_value=int(-2 ** 62 if lo is None else lo),
-                to_value=int(2 ** 62 if hi is None else hi), step=0)]
+                to_value=int(2 ** 62 if hi is None else hi))]
     return desc
 
 
@@ -215,8 +212,9 @@ def start_override(node: Node, name: str, default: Any) -> Any:
 
 
 def _overrides(node: Node) -> Dict[str, Parameter]:
-    # rclpy keeps the start overrides only in this attribute (no public accessor in 7.1).
-    return getattr(node, '_parameter_overrides', {})
+    # rclpy keeps the start overrides only in this attribute (no public accessor in 7.1);
+    # read without a default, so that a renamed attribute fails loudly.
+    return node._parameter_overrides
 
 
 def _type_name(ptype: Parameter.Type) -> str:
@@ -272,9 +270,9 @@ class ValidatedParameters:
             list(_overrides(node)),
             list(node.list_parameters([], 0).names))
         for name, closest in self.unknown:
-            hint = f"; did you mean '{closest}'?" if closest else ''
-            node.get_logger().warning(
-                f"unknown parameter '{name}' ignored: this node does not declare it{hint}")
+            # closest is never None: every rclpy node declares use_sim_time
+            node.get_logger().warning(f"unknown parameter '{name}' ignored: this node does "
+                                      f"not declare it; did you mean '{closest}'?")
 
     def guard(self, apply: Applier, validate: Optional[Validator] = None) -> None:
         """
@@ -324,7 +322,7 @@ class ValidatedParameters:
 
     @staticmethod
     def _refuse(reason: str) -> SetParametersResult:
-        return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(reason=reason)       # successful: False, the default
 
     def _candidate(self, parameters: List[Parameter]) -> Tuple[Dict[str, Any], List[str]]:
         """Return the values after ``parameters`` and the names of ours among them."""
