@@ -272,3 +272,124 @@ def test_a_node_process_freezes_what_it_made_before_spinning(monkeypatch):
     assert code == 0
     assert seen['frozen'] > 1000
     assert not seen['node_tracked']
+
+
+# ------------------------------------------------- the lean executor's own bookkeeping
+# What it adds to rclpy's executor: the entities collected once and kept between waits,
+# collected again at once when they change. Stated on LeanExecutor alone.
+
+@pytest.fixture
+def lean():
+    """Yield (LeanExecutor, node, context), the node added; all torn down after."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    executor = LeanExecutor(context=context)
+    node = rclpy.create_node('lean_a', context=context)
+    executor.add_node(node)
+    try:
+        yield executor, node, context
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def _settle(executor):
+    """Spin until a wait passes with nothing to do (the add_node wake-up consumed)."""
+    for _ in range(10):
+        executor.spin_once(timeout_sec=0.01)
+
+
+def test_the_entities_are_kept_between_waits_while_nothing_changes(lean):
+    executor, node, _ = lean
+    node.create_timer(10.0, lambda: None)
+    _settle(executor)
+    kept = executor._collection
+    for _ in range(5):
+        executor.spin_once(timeout_sec=0.01)
+    assert kept is not None and executor._collection is kept
+
+
+def test_a_timer_created_between_spins_fires_in_the_very_next_spin(lean):
+    executor, node, _ = lean
+    _settle(executor)
+    calls = []
+    node.create_timer(0.001, lambda: calls.append(1))
+    time.sleep(0.01)
+    executor.spin_once(timeout_sec=1.0)
+    assert calls
+
+
+def test_a_node_added_between_spins_is_served_in_the_very_next_spin(lean):
+    executor, _, context = lean
+    _settle(executor)
+    late = rclpy.create_node('lean_late', context=context)
+    try:
+        calls = []
+        late.create_timer(0.001, lambda: calls.append(1))
+        time.sleep(0.01)
+        executor.add_node(late)
+        executor.spin_once(timeout_sec=1.0)
+        assert calls
+    finally:
+        executor.remove_node(late)
+        late.destroy_node()
+
+
+def test_a_removed_node_is_no_longer_served(lean):
+    executor, _, context = lean
+    other = rclpy.create_node('lean_other', context=context)
+    try:
+        calls = []
+        other.create_timer(0.001, lambda: calls.append(1))
+        executor.add_node(other)
+        assert spin_until(executor, lambda: calls)
+        executor.remove_node(other)
+        assert other not in executor.get_nodes()
+        _settle(executor)
+        calls.clear()
+        for _ in range(10):
+            executor.spin_once(timeout_sec=0.01)
+        assert calls == []
+    finally:
+        other.destroy_node()
+
+
+def test_a_shutdown_from_the_spinning_thread_lets_go_of_the_entities_at_once(lean):
+    executor, node, _ = lean
+    node.create_timer(10.0, lambda: None)
+    _settle(executor)
+    assert executor._collection is not None
+    assert executor.shutdown(timeout_sec=1.0)
+    assert executor._collection is None
+
+
+def test_a_shutdown_from_another_thread_leaves_the_entities_to_the_spinner(lean):
+    executor, node, _ = lean
+    node.create_timer(10.0, lambda: None)
+    _settle(executor)
+    collection = executor._collection
+    done = []
+    thread = threading.Thread(target=lambda: done.append(executor.shutdown(timeout_sec=1.0)))
+    thread.start()
+    thread.join(TIMEOUT)
+    assert done == [True]
+    assert executor._collection is collection      # the spinner may be inside its wait
+    executor.spin_once(timeout_sec=0.01)            # shut down: it returns at once
+
+
+def test_a_removed_node_leaves_the_very_next_wait(lean):
+    executor, _, context = lean
+    other = rclpy.create_node('lean_gone', context=context)
+    try:
+        calls = []
+        other.create_timer(0.001, lambda: calls.append(1))
+        executor.add_node(other)
+        assert spin_until(executor, lambda: calls)
+        executor.remove_node(other)
+        calls.clear()
+        time.sleep(0.01)                            # its timer is due again
+        executor.spin_once(timeout_sec=0.05)
+        assert calls == []
+    finally:
+        other.destroy_node()
