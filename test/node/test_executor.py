@@ -21,9 +21,11 @@ rclpy = pytest.importorskip('rclpy')
 
 from rcl_interfaces.srv import GetParameters  # noqa: E402, I100 (after the importorskip)
 from rclpy.callback_groups import ReentrantCallbackGroup  # noqa: E402
+from rclpy.event_handler import SubscriptionEventCallbacks  # noqa: E402
 from rclpy.executors import ExternalShutdownException  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.task import Future  # noqa: E402
 from std_msgs.msg import Int32  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
@@ -214,6 +216,56 @@ def test_an_exception_in_a_callback_reaches_the_spinner(setup):
         spin_until(executor, lambda: False, timeout=5.0)
 
 
+def test_an_exception_in_a_task_reaches_the_spinner(setup):
+    executor, _, _ = setup
+
+    async def fail():
+        raise RuntimeError('task boom')
+    executor.create_task(fail)
+    with pytest.raises(RuntimeError, match='task boom'):
+        spin_until(executor, lambda: False, timeout=5.0)
+
+
+def test_a_guard_condition_calls_back_once_per_trigger_and_never_untriggered(setup):
+    executor, a, _ = setup
+    calls = []
+    guard = a.create_guard_condition(lambda: calls.append(1))
+    for _ in range(10):
+        executor.spin_once(timeout_sec=0.01)
+    assert calls == []
+    guard.trigger()
+    assert spin_until(executor, lambda: calls == [1])
+    for _ in range(10):
+        executor.spin_once(timeout_sec=0.01)
+    assert calls == [1]
+
+
+def test_a_qos_event_callback_runs(setup):
+    # A best-effort publisher cannot serve a reliable subscription: DDS reports the
+    # incompatible QoS to the subscription's event handler, a waitable.
+    executor, a, b = setup
+    events = []
+    b.create_subscription(
+        Int32, 'mismatch', lambda m: None, RELIABLE,
+        event_callbacks=SubscriptionEventCallbacks(incompatible_qos=events.append))
+    a.create_publisher(Int32, 'mismatch',
+                       QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+    assert spin_until(executor, lambda: events), 'no incompatible-QoS event'
+
+
+def test_spin_until_future_complete_returns_at_its_timeout(setup):
+    executor, _, _ = setup
+    returned = []
+
+    def spin():
+        executor.spin_until_future_complete(Future(), timeout_sec=0.2)
+        returned.append(True)
+    thread = threading.Thread(target=spin, daemon=True)
+    thread.start()
+    thread.join(TIMEOUT)
+    assert returned == [True]
+
+
 @pytest.mark.parametrize('stop', ['context', 'executor'])
 def test_spin_ends_when_the_context_or_the_executor_shuts_down(setup, stop):
     executor, a, _ = setup
@@ -393,3 +445,11 @@ def test_a_removed_node_leaves_the_very_next_wait(lean):
         assert calls == []
     finally:
         other.destroy_node()
+
+
+def test_a_finished_task_is_let_go(lean):
+    executor, _, _ = lean
+    task = executor.create_task(lambda: 42)
+    assert spin_until(executor, task.done) and task.result() == 42
+    executor.spin_once(timeout_sec=0.01)
+    assert executor._tasks == []
