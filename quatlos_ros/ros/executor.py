@@ -18,8 +18,9 @@ message:
 Here the entities are collected, their handles entered and the wait set sized once, and
 again only when they may have changed: rclpy calls the executor's ``wake`` whenever a node
 of this executor creates or destroys an entity, and ``add_node`` / ``remove_node`` (then
-the collection is stale before the next wait), and fires its guard condition for those,
-for a new task and on shutdown (then it is collected again after that wait). Each wait
+the collection is stale before the next wait); its guard condition, which rclpy fires for
+those, for a new task and on shutdown, only ends the wait (a task or a shutdown changes no
+entity, and every change of an entity has marked the collection stale already). Each wait
 re-adds the entities to the kept wait set (rcl clears what was not ready) and waits; each
 ready entity's callback runs at once, through rclpy's own ``_take_*`` methods (so
 messages, timer calls, requests and responses are taken exactly as rclpy takes them). A
@@ -52,7 +53,7 @@ class _Collection:
     """The entities of the executor's nodes, their handles entered, and a wait set."""
 
     __slots__ = ('stack', 'wait_set', 'timers', 'subscriptions', 'clients', 'services',
-                 'guards', 'node_guards', 'waitables', 'guard_pointer')
+                 'guards', 'node_guards', 'waitables')
 
     def __init__(self, executor: 'LeanExecutor') -> None:
         self.stack = ExitStack()
@@ -96,7 +97,6 @@ class _Collection:
             self.wait_set = _rclpy.WaitSet(
                 count.num_subscriptions, count.num_guard_conditions, count.num_timers,
                 count.num_clients, count.num_services, count.num_events, context.handle)
-            self.guard_pointer = executor._guard.handle.pointer
         except BaseException:
             stack.close()
             raise
@@ -200,11 +200,6 @@ class LeanExecutor(Executor):
             raise ExternalShutdownException()
         ws = collection.wait_set
         guards_ready = ws.get_ready_entities('guard_condition')
-        if collection.guard_pointer in guards_ready:
-            # Something changed (a task, shutdown, or an entity changed by another thread):
-            # collect again before the next wait; this one's ready callbacks still run on
-            # the handles entered now.
-            self._stale = True
         # The order of rclpy's executor: waitables, then timers, subscriptions, guard
         # conditions, clients, services.
         for waitable in collection.waitables:
