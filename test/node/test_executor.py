@@ -67,6 +67,12 @@ def spin_until(executor, predicate, timeout=TIMEOUT):
     return True
 
 
+def spin_idle(executor, times=10):
+    """Spin ``times`` waits of at most 10 ms each, whatever runs in them."""
+    for _ in range(times):
+        executor.spin_once(timeout_sec=0.01)
+
+
 def matched(executor, publisher, count=1):
     return spin_until(executor, lambda: publisher.get_subscription_count() >= count)
 
@@ -134,8 +140,7 @@ def test_a_service_answers_a_client_and_rclpys_parameter_services_answer(setup):
 def test_a_subscription_created_while_spinning_is_served(setup):
     executor, a, b = setup
     pub = a.create_publisher(Int32, 'late', RELIABLE)
-    for _ in range(5):
-        executor.spin_once(timeout_sec=0.01)       # the entities are collected already
+    spin_idle(executor, 5)                          # the entities are collected already
     got = []
     b.create_subscription(Int32, 'late', lambda m: got.append(m.data), RELIABLE)
     assert matched(executor, pub)
@@ -156,8 +161,7 @@ def test_a_destroyed_subscription_is_no_longer_called_and_is_destroyed(setup):
     # sees no subscriber any more, and a message published now reaches nobody.
     assert spin_until(executor, lambda: pub.get_subscription_count() == 0)
     pub.publish(Int32(data=2))
-    for _ in range(20):
-        executor.spin_once(timeout_sec=0.01)
+    spin_idle(executor, 20)
     assert got == [1]
 
 
@@ -230,13 +234,11 @@ def test_a_guard_condition_calls_back_once_per_trigger_and_never_untriggered(set
     executor, a, _ = setup
     calls = []
     guard = a.create_guard_condition(lambda: calls.append(1))
-    for _ in range(10):
-        executor.spin_once(timeout_sec=0.01)
+    spin_idle(executor)
     assert calls == []
     guard.trigger()
     assert spin_until(executor, lambda: calls == [1])
-    for _ in range(10):
-        executor.spin_once(timeout_sec=0.01)
+    spin_idle(executor)
     assert calls == [1]
 
 
@@ -346,25 +348,18 @@ def lean():
         rclpy.try_shutdown(context=context)
 
 
-def _settle(executor):
-    """Spin until a wait passes with nothing to do (the add_node wake-up consumed)."""
-    for _ in range(10):
-        executor.spin_once(timeout_sec=0.01)
-
-
 def test_the_entities_are_kept_between_waits_while_nothing_changes(lean):
     executor, node, _ = lean
     node.create_timer(10.0, lambda: None)
-    _settle(executor)
+    spin_idle(executor)                             # the add_node wake-up consumed
     kept = executor._collection
-    for _ in range(5):
-        executor.spin_once(timeout_sec=0.01)
+    spin_idle(executor, 5)
     assert kept is not None and executor._collection is kept
 
 
 def test_a_timer_created_between_spins_fires_in_the_very_next_spin(lean):
     executor, node, _ = lean
-    _settle(executor)
+    spin_idle(executor)
     calls = []
     node.create_timer(0.001, lambda: calls.append(1))
     time.sleep(0.01)
@@ -374,7 +369,7 @@ def test_a_timer_created_between_spins_fires_in_the_very_next_spin(lean):
 
 def test_a_node_added_between_spins_is_served_in_the_very_next_spin(lean):
     executor, _, context = lean
-    _settle(executor)
+    spin_idle(executor)
     late = rclpy.create_node('lean_late', context=context)
     try:
         calls = []
@@ -388,29 +383,10 @@ def test_a_node_added_between_spins_is_served_in_the_very_next_spin(lean):
         late.destroy_node()
 
 
-def test_a_removed_node_is_no_longer_served(lean):
-    executor, _, context = lean
-    other = rclpy.create_node('lean_other', context=context)
-    try:
-        calls = []
-        other.create_timer(0.001, lambda: calls.append(1))
-        executor.add_node(other)
-        assert spin_until(executor, lambda: calls)
-        executor.remove_node(other)
-        assert other not in executor.get_nodes()
-        _settle(executor)
-        calls.clear()
-        for _ in range(10):
-            executor.spin_once(timeout_sec=0.01)
-        assert calls == []
-    finally:
-        other.destroy_node()
-
-
 def test_a_shutdown_from_the_spinning_thread_lets_go_of_the_entities_at_once(lean):
     executor, node, _ = lean
     node.create_timer(10.0, lambda: None)
-    _settle(executor)
+    spin_idle(executor)
     assert executor._collection is not None
     assert executor.shutdown(timeout_sec=1.0)
     assert executor._collection is None
@@ -419,7 +395,7 @@ def test_a_shutdown_from_the_spinning_thread_lets_go_of_the_entities_at_once(lea
 def test_a_shutdown_from_another_thread_leaves_the_entities_to_the_spinner(lean):
     executor, node, _ = lean
     node.create_timer(10.0, lambda: None)
-    _settle(executor)
+    spin_idle(executor)
     collection = executor._collection
     done = []
     thread = threading.Thread(target=lambda: done.append(executor.shutdown(timeout_sec=1.0)))
@@ -439,10 +415,13 @@ def test_a_removed_node_leaves_the_very_next_wait(lean):
         executor.add_node(other)
         assert spin_until(executor, lambda: calls)
         executor.remove_node(other)
+        assert other not in executor.get_nodes()
         calls.clear()
         time.sleep(0.01)                            # its timer is due again
         executor.spin_once(timeout_sec=0.05)
         assert calls == []
+        spin_idle(executor)
+        assert calls == []                          # nor in any later one
     finally:
         other.destroy_node()
 

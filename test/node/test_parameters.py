@@ -14,7 +14,8 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 
-from rclpy.node import Node  # noqa: E402, I100 (after the importorskip)
+from log_recorder import LogRecorder  # noqa: E402, I100 (after the importorskip)
+from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import DurabilityPolicy  # noqa: E402
 from rclpy.qos import HistoryPolicy  # noqa: E402
@@ -171,17 +172,6 @@ def test_the_contract_profiles_are_those_of_the_design():
 
 # ------------------------------------------------------------------ ValidatedParameters
 
-class _Log:
-    def __init__(self):
-        self.lines = []
-
-    def warning(self, message):
-        self.lines.append(('W', message))
-
-    def error(self, message):
-        self.lines.append(('E', message))
-
-
 @pytest.fixture
 def make_node():
     """Return ``make(overrides)``: an in-process node with start overrides, logs recorded."""
@@ -192,7 +182,7 @@ def make_node():
     def make(**overrides):
         node = Node('params_test', context=context,
                     parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()])
-        log = _Log()
+        log = LogRecorder()
         node.get_logger = lambda: log
         nodes.append(node)
         return node, log

@@ -1,23 +1,14 @@
 """Tests of the per-kind log limiter of the nodes (no rclpy needed)."""
 
+from log_recorder import LogRecorder
+
 from quatlos_ros.ros.log_limiter import LogLimiter
-
-
-class _Recorder:
-    def __init__(self):
-        self.lines = []
-
-    def warning(self, message):
-        self.lines.append(('W', message))
-
-    def error(self, message):
-        self.lines.append(('E', message))
 
 
 def test_log_limiter_logs_one_line_per_key_per_period_and_counts_the_rest(monkeypatch):
     clock = [100.0]
     monkeypatch.setattr('quatlos_ros.ros.log_limiter.time.monotonic', lambda: clock[0])
-    log = _Recorder()
+    log = LogRecorder()
     limiter = LogLimiter(log, 5.0)
     assert limiter.warning('path:non_finite', 'bad path 0')
     for i in range(1, 1000):
@@ -33,7 +24,7 @@ def test_log_limiter_logs_one_line_per_key_per_period_and_counts_the_rest(monkey
 
 def test_each_key_has_its_own_period_for_warnings_and_errors_alike(monkeypatch):
     monkeypatch.setattr('quatlos_ros.ros.log_limiter.time.monotonic', lambda: 50.0)
-    log = _Recorder()
+    log = LogRecorder()
     limiter = LogLimiter(log, 5.0)
     assert limiter.warning('a', 'w a') and limiter.warning('b', 'w b')
     assert limiter.error('c', 'e c') and limiter.error('d', 'e d')
@@ -44,7 +35,7 @@ def test_each_key_has_its_own_period_for_warnings_and_errors_alike(monkeypatch):
 def test_a_line_after_a_quiet_period_carries_no_count(monkeypatch):
     clock = [0.0]
     monkeypatch.setattr('quatlos_ros.ros.log_limiter.time.monotonic', lambda: clock[0])
-    log = _Recorder()
+    log = LogRecorder()
     limiter = LogLimiter(log, 1.0)
     for _ in range(3):
         assert limiter.warning('k', 'same')
