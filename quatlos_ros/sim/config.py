@@ -26,8 +26,8 @@ from quatlos_ros.guidance import Guidance, GuidanceConfig
 from quatlos_ros.sim import vehicle
 from quatlos_ros.sim.autopilot import AutopilotGains
 from quatlos_ros.sim.current import checked_breakpoints
-from quatlos_ros.sim.simulator import checked_initial_state, checked_rate, finite_vector
-from quatlos_ros.sim.vehicle import VehicleParameters
+from quatlos_ros.sim.simulator import checked_initial_state, checked_rate
+from quatlos_ros.sim.vehicle import finite_vector, VehicleParameters
 
 #: Default convergence threshold of the metrics, m (:attr:`RunSettings.convergence_threshold`).
 CONVERGENCE_THRESHOLD = 1.0

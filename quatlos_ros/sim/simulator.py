@@ -18,18 +18,7 @@ from quatlos_ros.guidance import quaternion
 from quatlos_ros.sim import vehicle
 from quatlos_ros.sim.autopilot import Autopilot, AutopilotGains, Saturation
 from quatlos_ros.sim.current import CurrentSchedule
-from quatlos_ros.sim.vehicle import VehicleParameters
-
-
-def finite_vector(value, size: int, what: str) -> Tuple[float, ...]:
-    """Return ``value`` as ``size`` floats; ``ValueError`` naming ``what`` otherwise."""
-    try:
-        a = np.asarray(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise ValueError(f'{what} must be {size} numbers, got {value!r}') from None
-    if a.shape != (size,) or not np.all(np.isfinite(a)):
-        raise ValueError(f'{what} must be {size} finite numbers, got {value!r}')
-    return tuple(float(c) for c in a)
+from quatlos_ros.sim.vehicle import finite_vector, VehicleParameters
 
 
 def checked_rate(rate: float, what: str) -> float:

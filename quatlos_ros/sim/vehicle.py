@@ -261,21 +261,51 @@ def _dissipation_problems(p: VehicleParameters) -> list:
     problems = []
     for plane, (a, b, c, d) in zip(('horizontal (Y_uv, Y_ur, N_uv, N_ur)',
                                     'vertical (Z_uw, Z_uq, M_uw, M_uq)'), p.lift_blocks()):
-        sym = np.array([[a, 0.5 * (b + c)], [0.5 * (b + c), d]])
+        h = 0.5 * (b + c)
+        sym = np.array([[a, h], [h, d]])
         if np.linalg.eigvalsh(sym).max() > 1e-12:
             problems.append(f'{plane} lift is not dissipative (symmetric part {sym.tolist()})')
-    # cross-flow drag is homogeneous of degree 3: its power on the unit circle decides
-    angle = np.linspace(0.0, _TWO_PI, 721)
-    s, c = np.sin(angle), np.cos(angle)
-    for plane, (k_ss, k_sr, k_rs, k_rr) in (
+    for plane, coefficients in (
             ('sway-yaw cross-flow (Y_vv, Y_rr, N_vv, N_rr)', (p.Y_vv, p.Y_rr, p.N_vv, p.N_rr)),
             ('heave-pitch cross-flow (Z_ww, Z_qq, M_ww, M_qq)',
              (p.Z_ww, p.Z_qq, p.M_ww, p.M_qq))):
-        power = (k_ss * np.abs(c) ** 3 + k_sr * c * s * np.abs(s)
-                 + k_rs * s * c * np.abs(c) + k_rr * np.abs(s) ** 3)
-        if power.max() > 1e-12:
+        if _peak_crossflow_power(*coefficients) > 1e-12:
             problems.append(f'{plane} drag is not dissipative')
     return problems
+
+
+def _peak_crossflow_power(k_ss: float, k_sr: float, k_rs: float, k_rr: float) -> float:
+    """
+    Return the largest power of a cross-flow drag on the unit circle of (sway, yaw) rates.
+
+    The power ``k_ss |c|^3 + k_sr c s |s| + k_rs s c |c| + k_rr |s|^3`` is homogeneous of
+    degree 3, so its sign on the unit circle ``(c, s) = (cos phi, sin phi)`` decides. It has
+    period pi; on the half circle ``c >= 0`` it is the cubic form ``f(c, s) = k_ss c^3 +
+    sigma k_rs c^2 s + sigma k_sr c s^2 + k_rr s^3`` on the quarter ``c, s >= 0`` with
+    ``s -> sigma s``, ``sigma = +-1``. Its largest value there is at an end (``k_ss``,
+    ``k_rr``) or where ``c f_s - s f_c = 0``: with ``t = s / c`` a cubic in ``t``, whose
+    roots with a positive real part are all tried (a near-double root may come out
+    complex: trying its real part too costs nothing and misses no peak). Any finite
+    coefficients.
+    """
+    if not (k_ss or k_sr or k_rs or k_rr):
+        return 0.0                              # no cross-flow drag
+    peak = max(k_ss, k_rr)
+    for sigma in (1.0, -1.0):
+        b, c = sigma * k_rs, sigma * k_sr        # f = k_ss + b t + c t^2 + k_rr t^3, times c^3
+        cubic = np.array((-c, 3.0 * k_rr - 2.0 * b, 2.0 * c - 3.0 * k_ss, b))
+        # Scaled, and terms below 1e-14 of the largest dropped: a tiny leading term
+        # (even a subnormal one) would overflow the companion matrix; what it moves is a
+        # root within 1e-14 rad of an end, whose value the ends already give.
+        cubic /= np.abs(cubic).max()
+        cubic[np.abs(cubic) < 1e-14] = 0.0
+        roots = np.roots(cubic)
+        for t in roots.real[roots.real > 0.0].tolist():
+            cos = 1.0 / math.sqrt(1.0 + t * t)
+            sin = t * cos
+            peak = max(peak, k_ss * cos ** 3 + b * cos * cos * sin + c * cos * sin * sin
+                       + k_rr * sin ** 3)
+    return peak
 
 
 # ---------------------------------------------------------------------------------------
@@ -491,10 +521,10 @@ def strip_crossflow_batch(v: np.ndarray, r: np.ndarray, k: float,
     """
     av = abs(v)
     whole = av >= a * abs(r)
-    sign = np.where(v >= 0.0, 1.0, -1.0)
-    y_whole = -2.0 * k * a * (av * v + a * a * r * r * sign / 3.0)
+    # sign(v) (|v|^2 + a^2 r^2 / 3): at v = 0 the whole case has r = 0 too
+    y_whole = -2.0 * k * a * np.sign(v) * (av * av + a * a * r * r / 3.0)
     n_whole = -4.0 / 3.0 * k * a * a * a * av * r
-    t = v / np.where(whole, 1.0, r)         # the split case has r != 0
+    t = v / np.where(whole, np.inf, r)      # the split case has r != 0; t unused elsewhere
     p, m = t + a, t - a
     cubes = (p * p * p + m * m * m) / 3.0
     c = -k * r * abs(r)
@@ -1175,19 +1205,29 @@ def _model_of(model_or_params: Union[VehicleModel, VehicleParameters, None]) -> 
 # numpy-facing API (validation, tests, one-off use)
 
 
+def finite_vector(value, size: int, what: str) -> Tuple[float, ...]:
+    """
+    Return ``value`` as ``size`` floats; ``ValueError`` naming ``what`` otherwise.
+
+    ``value``: ``size`` finite numbers in an array of any shape (a column, a row, a
+    matrix: read in C order) or a sequence; ragged nesting, other sizes, NaN, infinities
+    and what is not a number are refused.
+    """
+    try:
+        a = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f'{what} must be {size} numbers, got {value!r}') from None
+    if a.shape != (size,) or not np.all(np.isfinite(a)):
+        raise ValueError(f'{what} must be {size} finite numbers, got {value!r}')
+    return tuple(a.tolist())
+
+
 def _as_state(state: Sequence[float]) -> Tuple[float, ...]:
-    s = np.asarray(state, dtype=float).reshape(-1)
-    if s.shape != (STATE_SIZE,):
-        raise ValueError(f'state must have {STATE_SIZE} elements '
-                         f'{STATE_NAMES}, got shape {np.shape(state)}')
-    return tuple(float(v) for v in s)
+    return finite_vector(state, STATE_SIZE, f'state [{", ".join(STATE_NAMES)}]')
 
 
 def _as3(v: Sequence[float], what: str) -> Tuple[float, float, float]:
-    a = np.asarray(v, dtype=float).reshape(-1)
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise ValueError(f'{what} must be 3 finite numbers, got {v!r}')
-    return float(a[0]), float(a[1]), float(a[2])
+    return finite_vector(v, 3, what)
 
 
 def initial_state(position: Sequence[float] = (0.0, 0.0, 0.0), psi: float = 0.0,
@@ -1433,8 +1473,11 @@ def ned_velocity(state: Sequence[float]) -> np.ndarray:
 
 
 def wrap_angle(a: float) -> float:
-    """Wrap an angle (rad) to (-pi, pi]."""
-    a = math.fmod(a + math.pi, _TWO_PI)
-    if a <= 0.0:
-        a += _TWO_PI
-    return a - math.pi
+    """
+    Wrap an angle (rad) to (-pi, pi]; an angle inside is returned as it is.
+
+    ``math.remainder`` is exact (``a - n 2pi`` with the float ``2pi``, ``n`` the nearest
+    integer), so no ulp is lost on the way; it gives [-pi, pi], and -pi becomes pi.
+    """
+    a = math.remainder(a, _TWO_PI)
+    return math.pi if a == -math.pi else a

@@ -393,6 +393,21 @@ def test_the_strip_cross_flow_over_arrays_is_the_scalar_integral(v, r):
         assert moment[i] == pytest.approx(expected[1], rel=1e-12, abs=1e-12)
 
 
+def test_the_strip_cross_flow_over_arrays_warns_of_nothing_in_either_case():
+    # pure sway (r = 0, the whole hull on one side), at rest, a split hull and a
+    # reversed one: numpy evaluates both cases everywhere, so none may divide by zero
+    v = np.array([0.5, 0.0, -0.5, 0.1, -0.1, 0.0])
+    r = np.array([0.0, 0.0, 0.0, 1.0, -1.0, 2.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        force, moment = vehicle.strip_crossflow_batch(v, r, 120.0, 0.8)
+    for i in range(v.size):
+        assert (force[i], moment[i]) == pytest.approx(
+            vehicle.strip_crossflow(float(v[i]), float(r[i]), 120.0, 0.8), rel=1e-12,
+            abs=1e-12)
+    assert force[0] < 0.0 < force[2] and force[1] == 0.0 == moment[1]
+
+
 # ---------------------------------------------------------------------------------------
 # The vectorised path manager's bookkeeping and the law settings, against serial
 

@@ -1,8 +1,10 @@
 """Tests of the 5-DOF vehicle model and its actuators (quatlos_ros.sim.vehicle, MATH.md §7)."""
 
 import dataclasses
+from fractions import Fraction
 import math
 
+from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
 
@@ -661,3 +663,65 @@ def test_energy_is_the_kinetic_energy_plus_every_restoring_potential():
     level[3] = 0.0
     assert vehicle.energy(level, p) == pytest.approx(
         0.5 * nu @ vehicle.mass_matrix(p) @ nu - (W - B) * 12.0, rel=1e-14)
+
+
+def test_vector_inputs_must_be_flat_finite_numbers_and_the_message_shows_the_value():
+    p = vehicle.remus100()
+    s0 = vehicle.initial_state(u=1.0)
+    names = 'state [x, y, z, theta, psi, u, v, w, q, r]'
+    cases = [
+        (lambda: vehicle.derivative(s0[:9], (1.0, 0.0, 0.0), p), s0[:9],
+         f'{names} must be 10 finite numbers'),
+        (lambda: vehicle.derivative([s0[:5], s0[5:9]], (1.0, 0.0, 0.0), p),
+         [s0[:5], s0[5:9]], f'{names} must be 10 numbers'),              # ragged
+        (lambda: vehicle.derivative([None] * 10, (1.0, 0.0, 0.0), p), [None] * 10,
+         f'{names} must be 10 finite numbers'),                          # NaN as floats
+        (lambda: vehicle.rk4_step([math.inf] + [0.0] * 9, (1.0, 0.0, 0.0), DT, p),
+         [math.inf] + [0.0] * 9, f'{names} must be 10 finite numbers'),
+        (lambda: vehicle.energy(['x'] * 10, p), ['x'] * 10, f'{names} must be 10 numbers'),
+        (lambda: vehicle.derivative(s0, (1.0, None, 0.0), p), (1.0, None, 0.0),
+         'controls (thrust, rudder, stern_plane) must be 3 finite numbers'),
+        (lambda: vehicle.derivative(s0, ((1.0, 0.0), (0.0, 0.0)), p), ((1.0, 0.0), (0.0, 0.0)),
+         'controls (thrust, rudder, stern_plane) must be 3 finite numbers'),
+        (lambda: vehicle.derivative(s0, (1.0, 0.0, 0.0), p, ('n', 'e', 'd')), ('n', 'e', 'd'),
+         'current_ned must be 3 numbers'),
+        (lambda: vehicle.initial_state((1.0, 2.0)), (1.0, 2.0),
+         'position must be 3 finite numbers'),
+        (lambda: vehicle.initial_state((1.0, None, 2.0)), (1.0, None, 2.0),
+         'position must be 3 finite numbers'),
+    ]
+    for call, value, message in cases:
+        with pytest.raises(ValueError) as refused:
+            call()
+        assert str(refused.value) == f'{message}, got {value!r}'
+    # what is taken: the right count of numbers in any shape, as Python floats
+    np.testing.assert_array_equal(vehicle.derivative(s0.reshape(2, 5), (1.0, 0.0, 0.0), p),
+                                  vehicle.derivative(s0, (1.0, 0.0, 0.0), p))
+    taken = vehicle.initial_state(np.array([1, 2, 3]), psi=0.5)
+    assert taken.dtype == float and taken[:3].tolist() == [1.0, 2.0, 3.0]
+    assert vehicle.finite_vector(np.arange(3), 3, 'v') == (0.0, 1.0, 2.0)
+    assert all(type(c) is float for c in vehicle.finite_vector((True, 2, 3.5), 3, 'v'))
+
+
+@settings(max_examples=300, deadline=None)
+@given(a=st.floats(-1e6, 1e6))
+def test_wrap_angle_is_the_exact_remainder_into_minus_pi_exclusive_to_pi(a):
+    wrapped = vehicle.wrap_angle(a)
+    assert -math.pi < wrapped <= math.pi
+    # exact: a - wrapped is a whole number of the float 2 pi, with no rounding on the way
+    turns = (Fraction(a) - Fraction(wrapped)) / Fraction(2.0 * math.pi)
+    assert turns.denominator == 1
+    if -math.pi < a <= math.pi:
+        assert wrapped == a
+
+
+def test_wrap_angle_sends_minus_pi_and_odd_multiples_of_pi_to_pi():
+    assert vehicle.wrap_angle(-math.pi) == math.pi
+    assert vehicle.wrap_angle(math.pi) == math.pi
+    assert vehicle.wrap_angle(3.0 * math.pi) == math.pi
+    assert vehicle.wrap_angle(-3.0 * math.pi) == math.pi
+    assert vehicle.wrap_angle(0.1) == 0.1
+    assert vehicle.wrap_angle(-0.0) == 0.0
+    just_below = math.nextafter(-math.pi, 0.0)
+    assert vehicle.wrap_angle(just_below) == just_below
+    assert vehicle.wrap_angle(4.0) == 4.0 - 2.0 * math.pi

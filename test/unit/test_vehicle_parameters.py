@@ -9,6 +9,8 @@ dropped, loosened or tightened shows.
 from dataclasses import fields
 import math
 
+from hypothesis import assume, example, given, settings, strategies as st
+import numpy as np
 import pytest
 
 from quatlos_ros.sim import vehicle
@@ -23,6 +25,11 @@ NON_POSITIVE = ('X_udot', 'Y_vdot', 'Z_wdot', 'M_qdot', 'N_rdot', 'X_uu', 'Y_vv'
                 'M_qq', 'N_rr', 'X_u', 'Y_v', 'Z_w', 'M_q', 'N_r', 'X_uudrdr', 'X_uudsds')
 NUMBERS = tuple(f.name for f in fields(vehicle.VehicleParameters)
                 if f.name not in ('name', 'source', 'added_mass_coriolis'))
+
+
+CROSS_FLOW = [
+    ('sway-yaw cross-flow (Y_vv, Y_rr, N_vv, N_rr)', ('Y_vv', 'Y_rr', 'N_vv', 'N_rr')),
+    ('heave-pitch cross-flow (Z_ww, Z_qq, M_ww, M_qq)', ('Z_ww', 'Z_qq', 'M_ww', 'M_qq'))]
 
 
 def _refused(name, **change):
@@ -168,3 +175,71 @@ def test_cross_flow_drag_is_judged_by_its_power_in_every_direction(plane, keys):
     assert f'{plane} drag is not dissipative' in _refused('mss_remus100', **coefficients(1.001))
     p = vehicle.plant('mss_remus100', **coefficients(0.95))
     assert [getattr(p, k) for k in keys] == [-1.0, 0.95, 0.95, -1.0]
+
+
+def _dense_peak(k_ss, k_sr, k_rs, k_rr, samples=400_001):
+    """Return the cross-flow power's largest value on a fine grid of the unit circle."""
+    angle = np.linspace(0.0, 2.0 * math.pi, samples)
+    s, c = np.sin(angle), np.cos(angle)
+    return float(np.max(k_ss * np.abs(c) ** 3 + k_sr * c * s * np.abs(s)
+                        + k_rs * s * c * np.abs(c) + k_rr * np.abs(s) ** 3))
+
+
+@settings(max_examples=150, deadline=None)
+# a subnormal coefficient (found by Hypothesis): the root finder must not overflow
+@example(coefficients=(0.0, 2.225073858507e-311, 0.001953125, 0.0), plane=CROSS_FLOW[0])
+@example(coefficients=(-1.0, 2.225073858507e-311, 0.0, -1.0), plane=CROSS_FLOW[1])
+@given(coefficients=st.tuples(st.floats(-2.0, 0.0), st.floats(-2.0, 2.0),
+                              st.floats(-2.0, 2.0), st.floats(-2.0, 0.0)),
+       plane=st.sampled_from(CROSS_FLOW))
+def test_cross_flow_drag_is_refused_exactly_when_it_puts_power_in_somewhere(
+        coefficients, plane):
+    # (k_ss, k_rr <= 0: the sign convention.) The grid's peak is at most ~1e-9 below the
+    # true one (the power is smooth between the axes, its grid step 1.6e-5 rad): only a
+    # band around the tolerance is left undecided
+    peak = _dense_peak(*coefficients)
+    assume(abs(peak - 1e-12) > 1e-9)
+    name, keys = plane
+    change = dict(zip(keys, coefficients))
+    if peak > 1e-12:
+        assert f'{name} drag is not dissipative' in _refused('mss_remus100', **change)
+    else:
+        p = vehicle.plant('mss_remus100', **change)
+        assert tuple(getattr(p, k) for k in keys) == coefficients
+
+
+@pytest.mark.parametrize('name, keys', CROSS_FLOW)
+def test_cross_flow_power_up_to_the_tolerance_is_accepted_and_beyond_it_refused(name, keys):
+    # power b s c^2 on the half circle c >= 0, s >= 0, peak 2 b / 3^1.5 at tan(phi) =
+    # 1 / sqrt(2); the b whose peak comes out as the tolerance itself, and the next b
+    def change(b):
+        return dict(zip(keys, (0.0, 0.0, b, 0.0)))
+
+    b = 1e-12 * 3.0 ** 1.5 / 2.0
+    for _ in range(64):     # a few ulps away at most
+        if vehicle._peak_crossflow_power(0.0, 0.0, b, 0.0) <= 1e-12:
+            break
+        b = math.nextafter(b, 0.0)
+    for _ in range(64):
+        if vehicle._peak_crossflow_power(0.0, 0.0, b, 0.0) >= 1e-12:
+            break
+        b = math.nextafter(b, 1.0)
+    assert vehicle._peak_crossflow_power(0.0, 0.0, b, 0.0) == 1e-12
+    assert getattr(vehicle.plant('mss_remus100', **change(b)), keys[2]) == b
+    above = math.nextafter(b, 1.0)
+    assert vehicle._peak_crossflow_power(0.0, 0.0, above, 0.0) > 1e-12
+    assert f'{name} drag is not dissipative' in _refused('mss_remus100', **change(above))
+
+
+@pytest.mark.parametrize('name, keys', CROSS_FLOW)
+@pytest.mark.parametrize('sign', [1.0, -1.0])
+def test_cross_flow_power_that_peaks_off_the_axes_is_found_in_either_quarter(
+        name, keys, sign):
+    # k_sr = k_rs = b: in the quarter where c s > 0 (sign +1) or c s < 0 (sign -1) the
+    # power at 45 deg is (2 b - 2) / 2^1.5; a peak 1e-9 W high, only in that quarter
+    b = sign * (1.0 + 1e-9 * 2.0 ** 1.5 / 2.0)
+    assert f'{name} drag is not dissipative' in _refused(
+        'mss_remus100', **dict(zip(keys, (-1.0, b, b, -1.0))))
+    b = sign * (1.0 - 1e-9 * 2.0 ** 1.5 / 2.0)
+    p = vehicle.plant('mss_remus100', **dict(zip(keys, (-1.0, b, b, -1.0))))
+    assert getattr(p, keys[1]) == b
