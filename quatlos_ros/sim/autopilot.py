@@ -67,6 +67,30 @@ class Saturation(NamedTuple):
 _NONE_SATURATED = Saturation()
 
 
+class AutopilotConstants(NamedTuple):
+    """
+    What an :class:`Autopilot` derives from its gains and plant, in the units it uses.
+
+    Read by whoever runs the same law elsewhere (the vectorised fleet); the autopilot
+    itself keeps them in its own slots for its hot path.
+    """
+
+    kd_pitch: float             #: pitch rate gain per m/s of surge, N m s / rad / (m/s)
+    kd_yaw: float               #: yaw rate gain per m/s of surge, N m s / rad / (m/s)
+    trim_moment: float          #: M_trim, N m (0 without trim feed-forward)
+    restoring_z: float          #: z_g W - z_b B, N m (0 without restoring compensation)
+    restoring_x: float          #: x_g W - x_b B, N m (0 without restoring compensation)
+    min_schedule_speed: float   #: m/s: the fin effectiveness and rate gains hold below it
+    max_thrust: float           #: N: the thrust command's upper limit
+    min_thrust: float           #: N (<= 0): its lower limit
+    sin_max_pitch: float        #: sin(max_pitch_command)
+
+    @property
+    def restoring(self) -> bool:
+        """Return True if a restoring moment is compensated (MATH.md §7)."""
+        return self.restoring_z != 0.0 or self.restoring_x != 0.0
+
+
 @dataclass(slots=True)
 class AutopilotGains:
     """
@@ -227,6 +251,17 @@ class Autopilot:
             self._q_ref, self._r_ref = q_rate, r_rate
 
     @property
+    def constants(self) -> AutopilotConstants:
+        """Return what this autopilot derives from its gains and plant."""
+        return AutopilotConstants(self._kd_pitch, self._kd_yaw, self._m_trim, self._bgz,
+                                  self._bgx, self._u_min, self._t_max, self._t_min,
+                                  self._sin_max_pitch)
+
+    def thrust_feedforward(self, surge_setpoint: float) -> float:
+        """Return the thrust that holds ``surge_setpoint`` (m/s) against the drag, N."""
+        return (self._ff_lin + self._ff_quad * abs(surge_setpoint)) * surge_setpoint
+
+    @property
     def reference_rate(self) -> Tuple[float, float]:
         """Return the set-points' pitch and yaw rates (q_d, r_d) in force, rad/s."""
         return self._q_ref, self._r_ref
@@ -352,6 +387,19 @@ class Autopilot:
         else:
             self.saturated = _NONE_SATURATED
         return thrust, rudder, stern
+
+    def clip_pitch(self, q_desired: Sequence[float]) -> Tuple[float, float, float, float]:
+        """
+        Return the set-point ``q_desired`` (w, x, y, z) as :meth:`update` flies it.
+
+        Its pitch clipped to ``+-max_pitch_command``, same yaw, when beyond; unchanged
+        otherwise.
+        """
+        w, x, y, z = (float(c) for c in q_desired)
+        sd = 2.0 * (w * y - x * z)
+        if sd > self._sin_max_pitch or sd < -self._sin_max_pitch:
+            return self._limit_pitch(w, x, y, z, sd)
+        return w, x, y, z
 
     def _limit_pitch(self, w: float, x: float, y: float, z: float,
                      sd: float) -> Tuple[float, float, float, float]:

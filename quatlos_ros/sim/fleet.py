@@ -157,7 +157,7 @@ class _Fleet:
             blocks['current'].append(setup.current_ned)
             ap = Autopilot(setup.gains, p)
             self.autopilots.append(ap)
-            g = setup.gains
+            g, derived = setup.gains, ap.constants
             u_d = run.surge_speed
             prepared = _prepare(spec, s0[:3])
             self.prepared.append(prepared)
@@ -175,14 +175,16 @@ class _Fleet:
                 path = {'segment': manager.segment, 'last': len(table) - 1,
                         'radius': cfg.acceptance_radius}
             constants = {
-                'kp_pitch': g.kp_pitch, 'kd_pitch': ap._kd_pitch, 'ki_pitch': g.ki_pitch,
-                'm_trim': ap._m_trim, 'bgz': ap._bgz, 'bgx': ap._bgx, 'kp_yaw': g.kp_yaw,
-                'kd_yaw': ap._kd_yaw, 'u_min': ap._u_min, 'u_min_sq': ap._u_min * ap._u_min,
-                'kp_surge': g.kp_surge, 'ki_surge': g.ki_surge, 't_max': ap._t_max,
-                't_min': ap._t_min, 'sin_max_pitch': ap._sin_max_pitch,
+                'kp_pitch': g.kp_pitch, 'kd_pitch': derived.kd_pitch, 'ki_pitch': g.ki_pitch,
+                'm_trim': derived.trim_moment, 'bgz': derived.restoring_z,
+                'bgx': derived.restoring_x, 'kp_yaw': g.kp_yaw, 'kd_yaw': derived.kd_yaw,
+                'u_min': derived.min_schedule_speed,
+                'u_min_sq': derived.min_schedule_speed * derived.min_schedule_speed,
+                'kp_surge': g.kp_surge, 'ki_surge': g.ki_surge, 't_max': derived.max_thrust,
+                't_min': derived.min_thrust, 'sin_max_pitch': derived.sin_max_pitch,
                 'rate_ff': g.rate_feedforward, 'max_rate_sq': g.max_reference_rate ** 2,
                 'max_interval': g.max_reference_interval,
-                'thrust_ff': (ap._ff_lin + ap._ff_quad * abs(u_d)) * u_d, 'u_d': u_d,
+                'thrust_ff': ap.thrust_feedforward(u_d), 'u_d': u_d,
                 'vector': vector, 'stop': spec.guidance.end_behavior == 'stop',
                 'lookahead_h': spec.guidance.lookahead_horizontal,
                 'lookahead_v': spec.guidance.lookahead_vertical,
@@ -210,7 +212,7 @@ class _Fleet:
         self.wp_a, self.wp_b, self.wp_u = np.zeros((3, n)), np.zeros((3, n)), np.zeros((3, n))
         for c in np.flatnonzero(self.vector).tolist():
             self._load_segment(c)
-        self.restoring = any(ap._restoring for ap in self.autopilots)
+        self.restoring = any(ap.constants.restoring for ap in self.autopilots)
         self.scheduled = any(s is not None for s in self.schedules)
         self.still_water = not self.scheduled and not self.current.any()
         self.completion: List[Optional[float]] = [None] * len(specs)
@@ -374,7 +376,7 @@ class _Fleet:
 
         Also clips each set-point's pitch to ``max_pitch_command`` once (the command is
         held over the physics steps; the scalar autopilot clips it at each), per vehicle
-        with the scalar autopilot's own ``_limit_pitch``, and lays out the rows of the
+        with the scalar autopilot's own ``clip_pitch``, and lays out the rows of the
         attitude error ``q* ⊗ q_d`` (w, y, z) for :meth:`_autopilot`.
         """
         ref, base = self.ref, self.base
@@ -405,8 +407,7 @@ class _Fleet:
         clipped = (sd > self.sin_max_pitch) | (sd < -self.sin_max_pitch)
         d = q_desired.copy()
         for j in np.flatnonzero(clipped).tolist():
-            ap = self.autopilots[int(self.ids[j])]
-            d[:, j] = ap._limit_pitch(*d[:, j].tolist(), float(sd[j]))
+            d[:, j] = self.autopilots[int(self.ids[j])].clip_pitch(d[:, j].tolist())
         self.clipped = clipped
         self.q_ref_used = np.where(clipped, 0.0, self.q_ref)   # the clipped pitch holds
         dw, dx, dy, dz = d

@@ -715,3 +715,94 @@ def test_a_pitched_yaw_error_just_short_of_half_a_turn_is_taken_the_short_way():
         port = _cmd(q, quaternion.from_yaw_pitch(math.radians(5.0 - 175.0), theta))
         starboard = _cmd(q, quaternion.from_yaw_pitch(math.radians(5.0 + 175.0), theta))
         assert _moments(port)[1] < 0.0 < _moments(starboard)[1]
+
+
+@pytest.mark.parametrize('name', PLANTS)
+def test_the_derived_constants_are_the_gains_on_the_plant(name):
+    p = vehicle.plant(name)
+    g = AutopilotGains(kd_pitch=12.0, kd_yaw=30.0, schedule_speed=2.0, min_schedule_speed=0.4,
+                       max_surge_force=25.0, max_reverse_force=1e9,
+                       max_pitch_command=math.radians(30.0))
+    c = Autopilot(g, p).constants
+    assert c.kd_pitch == 6.0 and c.kd_yaw == 15.0
+    assert c.trim_moment == trim_moment(p)
+    assert c.restoring_z == p.z_g * p.weight - p.z_b * p.buoyancy
+    assert c.restoring_x == p.x_g * p.weight - p.x_b * p.buoyancy
+    assert c.restoring == (c.restoring_z != 0.0 or c.restoring_x != 0.0)
+    assert c.min_schedule_speed == 0.4
+    assert c.max_thrust == min(25.0, p.max_thrust)
+    assert c.min_thrust == -p.max_reverse_thrust
+    assert c.sin_max_pitch == math.sin(math.radians(30.0))
+    bare = Autopilot(BARE, p).constants
+    assert (bare.trim_moment, bare.restoring_z, bare.restoring_x) == (0.0, 0.0, 0.0)
+    assert not bare.restoring
+    assert Autopilot(dataclasses.replace(BARE, max_reverse_force=2.0), p).constants \
+        .min_thrust == -min(2.0, p.max_reverse_thrust)
+
+
+def test_restoring_compensation_is_on_with_either_arm_alone():
+    p = vehicle.remus100()
+    z_only = vehicle.remus100(x_g=p.x_b, z_g=p.z_b + 0.01, weight=p.buoyancy)
+    x_only = vehicle.remus100(x_g=p.x_b + 0.01, z_g=p.z_b, weight=p.buoyancy)
+    level = vehicle.remus100(x_g=p.x_b, z_g=p.z_b, weight=p.buoyancy)
+    assert Autopilot(params=z_only).constants.restoring
+    assert Autopilot(params=x_only).constants.restoring
+    assert not Autopilot(params=level).constants.restoring
+
+
+@pytest.mark.parametrize('name', PLANTS)
+def test_the_thrust_feedforward_is_the_drag_at_the_set_point(name):
+    p = vehicle.plant(name)
+    ap = Autopilot(params=p)
+    for u_d in (1.5, -0.8, 0.0):
+        assert ap.thrust_feedforward(u_d) == (-p.X_u - p.X_uu * abs(u_d)) * u_d
+    assert Autopilot(dataclasses.replace(BARE, surge_feedforward=False),
+                     p).thrust_feedforward(1.5) == 0.0
+    # it is what the thrust command holds with no surge error and no integral
+    thrust, _, _ = ap.update_fast((1.0, 0.0, 0.0, 0.0), 1.2, 0.0, 0.0, (1.0, 0.0, 0.0, 0.0),
+                                  1.2, DT)
+    assert thrust == ap.thrust_feedforward(1.2)
+
+
+def test_clip_pitch_keeps_a_set_point_inside_and_clips_one_beyond_keeping_its_yaw():
+    ap = Autopilot(dataclasses.replace(BARE, max_pitch_command=math.radians(30.0)))
+    inside = quaternion.from_yaw_pitch(0.7, math.radians(29.0))
+    assert ap.clip_pitch(inside) == tuple(inside)
+    for pitch in (50.0, -50.0, 89.0, -89.0):
+        clipped = ap.clip_pitch(quaternion.from_yaw_pitch(0.7, math.radians(pitch)))
+        expected = quaternion.from_yaw_pitch(0.7, math.copysign(math.radians(30.0), pitch))
+        np.testing.assert_allclose(clipped, expected, rtol=0.0, atol=1e-15)
+        assert all(type(c) is float for c in clipped)
+    # straight up: no yaw to keep, north
+    np.testing.assert_allclose(ap.clip_pitch(quaternion.from_yaw_pitch(0.0, 0.5 * math.pi)),
+                               quaternion.from_yaw_pitch(0.0, math.radians(30.0)), atol=1e-15)
+
+
+def test_clip_pitch_reads_the_pitch_at_any_yaw():
+    ap = Autopilot(dataclasses.replace(BARE, max_pitch_command=math.radians(30.0)))
+    for psi in (1.5, 2.5, -1.6, math.pi):       # cos(psi) small or negative
+        for pitch in (50.0, -50.0):
+            clipped = ap.clip_pitch(quaternion.from_yaw_pitch(psi, math.radians(pitch)))
+            expected = quaternion.from_yaw_pitch(psi, math.copysign(math.radians(30.0), pitch))
+            assert abs(float(np.dot(clipped, expected))) == pytest.approx(1.0, abs=1e-15)
+        inside = quaternion.from_yaw_pitch(psi, math.radians(-29.0))
+        assert ap.clip_pitch(inside) == tuple(inside)
+
+
+@pytest.mark.parametrize('sign', [1.0, -1.0])
+def test_a_set_point_exactly_at_the_pitch_limit_is_flown_as_given(sign):
+    # a pitch whose sin(theta) = 2 (w y - x z) round-trips through asin / sin exactly, and
+    # whose clipped twin differs in the last bits: at the limit it is not clipped
+    for k in range(1, 2000):
+        q = quaternion.from_yaw_pitch(0.3, sign * (0.2 + k * 1e-4))
+        sd = 2.0 * (q[0] * q[2] - q[1] * q[3])
+        limit = math.asin(abs(sd))
+        ap = Autopilot(dataclasses.replace(BARE, max_pitch_command=limit))
+        if math.sin(limit) != abs(sd):
+            continue
+        beyond = ap._limit_pitch(*q, sd)
+        if beyond != tuple(q):
+            break
+    else:
+        pytest.fail('no pitch at the limit found')
+    assert ap.clip_pitch(q) == tuple(q)
