@@ -84,7 +84,8 @@ mutation: $(MVENV)/.deps
 
 # Mutation testing of the ROS edge (docs/mutation-testing.md, "Outside the core"): the
 # files ROS_MUTATE names against the tests ROS_MUTATION_TESTS names, in a copy of the tree
-# (out/mutation-ros: the working tree's files, tracked or new) whose [mutmut] section
+# (out/mutation-ros: the working tree's files, tracked or new, copied afresh each time;
+# only the copy's out/, its log and its selection record are kept) whose [mutmut] section
 # mutation/ros_config.py rewrites, with a venv of its own that has rclpy and the test extra
 # but not the package. Incremental like `make mutation` (the copy keeps its verdicts).
 # Report: out/mutation-ros/out/mutation/report.md. MUTATION_JOBS workers.
@@ -104,6 +105,8 @@ mutation-ros: $(RVENV)/.deps
 	@if $(RBIN)/python -m pip show --quiet quatlos_ros 2>/dev/null; then \
 	  echo "$(RVENV) has quatlos_ros installed: the tests would not see the mutants"; exit 1; fi
 	@mkdir -p out/mutation-ros
+	find out/mutation-ros -mindepth 1 -maxdepth 1 ! -name out ! -name mutmut.log \
+	  ! -name .mutation-ros-selection -exec rm -rf {} +
 	git ls-files -z --cached --others --exclude-standard \
 	  | tar --null --ignore-failed-read -T - -cf - | tar -xf - -C out/mutation-ros
 	$(RBIN)/python mutation/ros_config.py out/mutation-ros/setup.cfg \
