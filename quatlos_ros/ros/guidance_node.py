@@ -483,7 +483,6 @@ class GuidanceNode(Node):
             self._staleness.reset()
             self._last_output = None
             self._has_path = False
-            self._path_markers = None
             self._markers_pub.publish(markers.delete_all())
             self._logger.info('reset: path dropped, idle')
             self._publish_diagnostics()

@@ -28,6 +28,7 @@ from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import PointStamped  # noqa: E402
 from geometry_msgs.msg import QuaternionStamped  # noqa: E402
 from geometry_msgs.msg import Vector3Stamped  # noqa: E402
+from log_recorder import LogRecorder  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from nav_msgs.msg import Path  # noqa: E402
 from rcl_interfaces.srv import GetParameters  # noqa: E402
@@ -53,6 +54,7 @@ from quatlos_ros.ros import conversions as conv  # noqa: E402
 from quatlos_ros.ros import diagnostics as diag  # noqa: E402
 from quatlos_ros.ros import guidance_node  # noqa: E402
 from quatlos_ros.ros import parameters  # noqa: E402
+from quatlos_ros.ros.log_limiter import LogLimiter  # noqa: E402
 from quatlos_ros.ros.parameters import ParameterError  # noqa: E402
 
 pytestmark = pytest.mark.ros
@@ -362,8 +364,9 @@ def test_bad_odometry_is_dropped_counted_and_the_node_carries_on(harness, kwargs
     harness.send_odom(1.0, expect_output=False, **kwargs)
     att = harness.send_odom(2.0)
     np.testing.assert_allclose(_q(att), _coupled(PATH_A).quaternion, rtol=0, atol=1e-12)
-    harness.wait_diag(lambda v, s: v[diag.GUIDANCE_REJECTED_ODOMETRY] == '1',
-                      'rejected odometry count')
+    # refused as bad input, not by an error on the way (which would be counted too)
+    harness.wait_diag(lambda v, s: v[diag.GUIDANCE_REJECTED_ODOMETRY] == '1'
+                      and v[diag.GUIDANCE_CALLBACK_ERRORS] == '0', 'rejected odometry count')
 
 
 def test_odometry_older_than_the_last_is_dropped_and_equal_stamps_pass(harness):
@@ -454,6 +457,65 @@ def test_reset_drops_the_path_and_goes_idle(harness):
     harness.send_path(PATH_B)
     att = harness.send_odom(3.0)
     np.testing.assert_allclose(_q(att), _coupled(PATH_B).quaternion, rtol=0, atol=1e-12)
+
+
+def _record_logs(harness):
+    """Swap the node's logger (and its rate limiter's) for a recorder; return it."""
+    log = LogRecorder()
+    harness.node._logger = log
+    harness.node._limited = LogLimiter(log, guidance_node.LOG_THROTTLE)
+    return log
+
+
+def _path_markers_seen(arrays):
+    return any(m.ns == 'path' for a in arrays for m in a.markers)
+
+
+def test_reset_answers_logs_and_clears_the_markers_for_good(harness):
+    harness.send_path(PATH_A)
+    harness.send_odom(1.0)
+    harness.spin_until(lambda: _path_markers_seen(harness.markers), what='path markers')
+    log = _record_logs(harness)
+    start = len(harness.markers)
+    response = harness.call(harness.reset_client, Trigger.Request())
+    assert (response.success, response.message) == (True, 'path dropped, idle')
+    assert ('I', 'reset: path dropped, idle') in log.lines
+    harness.spin_until(lambda: any(m.action == Marker.DELETEALL for a in harness.markers[start:]
+                                   for m in a.markers), what='markers cleared')
+    # the diagnostics timer (1 Hz) republishes the path markers while a path is held
+    harness.spin_for(1.5)
+    assert not _path_markers_seen(harness.markers[start:])
+
+
+def test_a_failing_reset_is_answered_counted_and_the_node_carries_on(harness):
+    harness.send_path(PATH_A)
+
+    def broken():
+        raise RuntimeError('no reset today')
+    harness.node._guidance.reset = broken
+    for count in (1, 2):
+        response = harness.call(harness.reset_client, Trigger.Request())
+        assert response.success is False
+        assert response.message == "reset failed: RuntimeError('no reset today')"
+        harness.wait_diag(lambda v, s: v[diag.GUIDANCE_CALLBACK_ERRORS] == str(count),
+                          f'{count} callback error(s)')
+    att = harness.send_odom(1.0)
+    np.testing.assert_allclose(_q(att), _coupled(PATH_A).quaternion, rtol=0, atol=1e-12)
+
+
+def test_each_rejected_odometry_is_counted_and_logged_with_its_reason(harness):
+    harness.send_path(PATH_A)
+    log = _record_logs(harness)
+    harness.send_odom(1.0, expect_output=False, position=(math.nan, 0.0, 0.0))
+    harness.send_odom(2.0, expect_output=False, frame='map')     # its own log key
+    harness.send_odom(3.0, expect_output=False, position=(0.0, math.inf, 0.0))  # held back
+    harness.wait_diag(lambda v, s: v[diag.GUIDANCE_REJECTED_ODOMETRY] == '3'
+                      and v[diag.GUIDANCE_CALLBACK_ERRORS] == '0', 'three rejections')
+    warnings = [text for level, text in log.lines
+                if level == 'W' and text.startswith('rejected odometry')]
+    assert len(warnings) == 2, warnings
+    assert warnings[0].startswith('rejected odometry: ') and 'position' in warnings[0]
+    assert warnings[1] == "rejected odometry: frame 'map' is not the world frame 'world_ned'"
 
 
 def test_enable_false_pauses_output_and_true_resumes(harness):
