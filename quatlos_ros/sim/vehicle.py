@@ -292,19 +292,20 @@ def _peak_crossflow_power(k_ss: float, k_sr: float, k_rs: float, k_rr: float) ->
         return 0.0                              # no cross-flow drag
     peak = max(k_ss, k_rr)
     for sigma in (1.0, -1.0):
-        b, c = sigma * k_rs, sigma * k_sr        # f = k_ss + b t + c t^2 + k_rr t^3, times c^3
-        cubic = np.array((-c, 3.0 * k_rr - 2.0 * b, 2.0 * c - 3.0 * k_ss, b))
+        # f / c^3 = k_ss + k_1 t + k_2 t^2 + k_rr t^3
+        k_1, k_2 = sigma * k_rs, sigma * k_sr
+        cubic = np.array((-k_2, 3.0 * k_rr - 2.0 * k_1, 2.0 * k_2 - 3.0 * k_ss, k_1))
         # Scaled, and terms below 1e-14 of the largest dropped: a tiny leading term
-        # (even a subnormal one) would overflow the companion matrix; what it moves is a
-        # root within 1e-14 rad of an end, whose value the ends already give.
+        # (even a subnormal one) would overflow the companion matrix. Dropping one moves
+        # a root by about 1e-14 (or to within 1e-14 rad of an end, whose value the ends
+        # give), and the value at a critical point only to second order.
         cubic /= np.abs(cubic).max()
         cubic[np.abs(cubic) < 1e-14] = 0.0
         roots = np.roots(cubic)
         for t in roots.real[roots.real > 0.0].tolist():
-            cos = 1.0 / math.sqrt(1.0 + t * t)
-            sin = t * cos
-            peak = max(peak, k_ss * cos ** 3 + b * cos * cos * sin + c * cos * sin * sin
-                       + k_rr * sin ** 3)
+            c = 1.0 / math.sqrt(1.0 + t * t)
+            s = t * c
+            peak = max(peak, k_ss * c ** 3 + k_1 * c * c * s + k_2 * c * s * s + k_rr * s ** 3)
     return peak
 
 
